@@ -1,0 +1,30 @@
+"""User-facing errors. The CLI prints `psph: error: <str(exc)>` for any PsphError
+(exit 2 for bad input, 3 for BlowUp) and never shows a traceback for them."""
+
+
+class PsphError(Exception):
+    """Base of all user-facing errors; str() is the complete message."""
+
+
+class SceneError(PsphError):
+    """Bad scene input. `path` is the dotted field path (e.g. "eos.gamma",
+    "initial.regions[2].T") or "" for file-level problems."""
+
+    def __init__(self, path: str, message: str):
+        self.path = path
+        self.message = message
+        super().__init__(f"{path}: {message}" if path else message)
+
+
+class BlowUp(PsphError):
+    """The simulation became unphysical; the caller forms the full message."""
+
+    def __init__(self, message: str, step: int, time: float, cause: str):
+        self.step = step
+        self.time = time
+        self.cause = cause
+        super().__init__(message)
+
+
+class InputError(PsphError):
+    """Other bad input, e.g. an unreadable or malformed snapshot file."""

@@ -1,0 +1,76 @@
+"""diagnostics.csv: one row of global summary numbers per output (rank 0 writes)."""
+
+from __future__ import annotations
+
+import csv
+import os
+
+import numpy as np
+
+COLUMNS = (
+    "time",
+    "step",
+    "dt",
+    "kinetic_energy",
+    "internal_energy",
+    "total_mass",
+    "max_speed",
+    "T_min",
+    "T_max",
+)
+_INTEGER_COLUMNS = {"step"}
+
+
+def _format(column: str, value) -> str:
+    if column in _INTEGER_COLUMNS:
+        return str(int(value))
+    return repr(float(value))  # shortest text that round-trips the float64
+
+
+class DiagnosticsCSV:
+    """Creates (truncates) ``path`` with the header; ``write_row`` appends one flushed row.
+
+    Call on rank 0 only.  The file is reopened per row so nothing is lost on a crash.
+    """
+
+    columns = COLUMNS
+
+    def __init__(self, path):
+        self.path = os.fspath(path)
+        with open(self.path, "w", newline="", encoding="utf-8") as out:
+            out.write(",".join(COLUMNS) + "\n")
+
+    def write_row(self, row: dict) -> None:
+        missing = [c for c in COLUMNS if c not in row]
+        unknown = [k for k in row if k not in COLUMNS]
+        if missing or unknown:
+            raise ValueError(
+                f"diagnostics row: missing columns {missing}, unknown columns {unknown}; "
+                f"expected exactly {list(COLUMNS)}"
+            )
+        line = ",".join(_format(c, row[c]) for c in COLUMNS)
+        with open(self.path, "a", newline="", encoding="utf-8") as out:
+            out.write(line + "\n")
+            out.flush()
+
+
+def read_diagnostics(path) -> dict[str, np.ndarray]:
+    """Columns of a diagnostics.csv as numpy arrays (``step`` int64, others float64)."""
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        from psph.errors import InputError
+
+        raise InputError(f"{path}: no such diagnostics file; run a case first")
+    with open(path, newline="", encoding="utf-8") as source:
+        reader = csv.reader(source)
+        header = next(reader, None)
+        rows = [r for r in reader if r]
+    if header is None or "time" not in header:
+        from psph.errors import InputError
+
+        raise InputError(f"{path}: not a psph diagnostics file (header should be {','.join(COLUMNS)})")
+    result = {}
+    for j, column in enumerate(header):
+        dtype = np.int64 if column in _INTEGER_COLUMNS else np.float64
+        result[column] = np.array([r[j] for r in rows], dtype=np.float64).astype(dtype)
+    return result

@@ -1,0 +1,131 @@
+"""A thin wrapper over an mpi4py communicator: buffer-based collectives on numpy arrays."""
+import sys
+import time
+
+import numpy as np
+from mpi4py import MPI
+
+
+class Comm:
+    def __init__(self, mpi_comm=None):
+        self.mpi = mpi_comm if mpi_comm is not None else MPI.COMM_WORLD
+        self.rank = self.mpi.Get_rank()
+        self.size = self.mpi.Get_size()
+        self.seconds = 0.0        # time spent inside communication calls
+        self.bytes_sent = 0
+
+    # --- reductions -------------------------------------------------------------------
+    def min_array(self, values) -> np.ndarray:
+        """Element-wise global MIN: exact, so it cannot change a bit with the rank count."""
+        local = np.ascontiguousarray(values, dtype=np.float64)
+        if self.size == 1:
+            return local.copy()
+        out = np.empty_like(local)
+        t = time.perf_counter()
+        self.mpi.Allreduce(local, out, op=MPI.MIN)
+        self.seconds += time.perf_counter() - t
+        return out
+
+    def sum_array(self, values) -> np.ndarray:
+        local = np.ascontiguousarray(values, dtype=np.float64)
+        if self.size == 1:
+            return local.copy()
+        out = np.empty_like(local)
+        self.mpi.Allreduce(local, out, op=MPI.SUM)
+        return out
+
+    def max_array(self, values) -> np.ndarray:
+        return -self.min_array(-np.asarray(values, dtype=np.float64))
+
+    def sum_int(self, n: int) -> int:
+        if self.size == 1:
+            return int(n)
+        return int(self.mpi.allreduce(int(n), op=MPI.SUM))
+
+    def sum_int_array(self, values) -> np.ndarray:
+        local = np.ascontiguousarray(values, dtype=np.int64)
+        if self.size == 1:
+            return local.copy()
+        out = np.empty_like(local)
+        self.mpi.Allreduce(local, out, op=MPI.SUM)
+        return out
+
+    def exscan_int(self, n: int) -> int:
+        if self.size == 1:
+            return 0
+        v = self.mpi.exscan(int(n), op=MPI.SUM)
+        return 0 if v is None else int(v)
+
+    def allgather_int(self, n: int) -> np.ndarray:
+        out = np.empty(self.size, dtype=np.int64)
+        self.mpi.Allgather(np.array([n], dtype=np.int64), out)
+        return out
+
+    # --- objects and arrays -------------------------------------------------------------
+    def bcast(self, obj, root=0):
+        return obj if self.size == 1 else self.mpi.bcast(obj, root=root)
+
+    def gather(self, obj, root=0):
+        return [obj] if self.size == 1 else self.mpi.gather(obj, root=root)
+
+    def barrier(self):
+        if self.size > 1:
+            self.mpi.Barrier()
+
+    def gather_arrays(self, arrays: dict, root=0):
+        """Concatenate each array over ranks in rank order on root (None elsewhere)."""
+        if self.size == 1:
+            return {k: np.asarray(v).copy() for k, v in arrays.items()}
+        counts = self.allgather_int(len(next(iter(arrays.values()))) if arrays else 0)
+        out = {} if self.rank == root else None
+        for name in sorted(arrays):
+            local = np.ascontiguousarray(arrays[name])
+            recv = None
+            if self.rank == root:
+                buf = np.empty(int(counts.sum()), dtype=local.dtype)
+                recv = [buf, counts, MPI._typedict[local.dtype.char]]
+            self.mpi.Gatherv(local, recv, root=root)
+            if self.rank == root:
+                out[name] = buf
+        return out
+
+    def shift(self, send: np.ndarray, dest: int, source: int, recv_count: int) -> np.ndarray:
+        """Send `send` to rank dest while receiving recv_count rows from rank source
+        (either may be -1: none). Arrays are 2D (rows, columns) of one dtype."""
+        recv = np.empty((recv_count,) + send.shape[1:], dtype=send.dtype)
+        if self.size == 1:
+            return recv
+        t = time.perf_counter()
+        d = dest if dest >= 0 else MPI.PROC_NULL
+        s = source if source >= 0 else MPI.PROC_NULL
+        self.mpi.Sendrecv(np.ascontiguousarray(send), dest=d, sendtag=7, recvbuf=recv, source=s, recvtag=7)
+        self.seconds += time.perf_counter() - t
+        if dest >= 0:
+            self.bytes_sent += send.nbytes
+        return recv
+
+    def shift_count(self, n: int, dest: int, source: int) -> int:
+        got = self.shift(np.array([[n]], dtype=np.int64), dest, source, 1 if source >= 0 else 0)
+        return int(got[0, 0]) if source >= 0 else 0
+
+    def alltoallv_rows(self, send: np.ndarray, counts: np.ndarray) -> np.ndarray:
+        """Rows of `send` grouped by destination rank (counts[r] rows for rank r) -> rows received."""
+        t = time.perf_counter()
+        recv_counts = np.empty(self.size, dtype=np.int64)
+        self.mpi.Alltoall(np.ascontiguousarray(counts, dtype=np.int64), recv_counts)
+        width = int(np.prod(send.shape[1:])) if send.ndim > 1 else 1
+        sdispl = np.concatenate([[0], np.cumsum(counts)[:-1]]) * width
+        rdispl = np.concatenate([[0], np.cumsum(recv_counts)[:-1]]) * width
+        recv = np.empty((int(recv_counts.sum()),) + send.shape[1:], dtype=send.dtype)
+        mpitype = MPI._typedict[send.dtype.char]
+        self.mpi.Alltoallv([np.ascontiguousarray(send), counts * width, sdispl, mpitype],
+                           [recv, recv_counts * width, rdispl, mpitype])
+        self.seconds += time.perf_counter() - t
+        self.bytes_sent += int((counts.sum() - counts[self.rank]) * width * send.dtype.itemsize)
+        return recv
+
+    def abort(self, code: int):
+        """End every rank of the job: a failing rank must never leave its peers waiting."""
+        sys.stdout.flush()
+        sys.stderr.flush()
+        self.mpi.Abort(code)

@@ -1,0 +1,55 @@
+"""Leapfrog (kick-drift-kick) updates and the end-of-step sanity check, on owned particles."""
+import numpy as np
+from numba import njit
+
+# Blow-up causes reported by check_state (0 = all good).
+CAUSES = {
+    1: "non-finite position or velocity",
+    2: "non-finite internal energy",
+    3: "particle left the domain",
+    4: "density outside the allowed band (checks.density_band)",
+}
+
+
+@njit(cache=True)
+def kick_velocity(i0, i1, kind, dt_half, vx, vy, ax, ay):
+    for i in range(i0, i1):
+        if kind[i] == 0:
+            vx[i] += dt_half * ax[i]
+            vy[i] += dt_half * ay[i]
+
+
+@njit(cache=True)
+def kick_energy(i0, i1, kind, dt_half, U, dUdt):
+    for i in range(i0, i1):
+        if kind[i] == 0:
+            U[i] += dt_half * dUdt[i]
+
+
+@njit(cache=True)
+def drift(i0, i1, kind, dt, x, y, vx, vy):
+    for i in range(i0, i1):
+        if kind[i] == 0:
+            x[i] += dt * vx[i]
+            y[i] += dt * vy[i]
+
+
+@njit(cache=True)
+def check_state(i0, i1, kind, ids, x, y, vx, vy, U, rho, rho0, box, band, check_density):
+    """Return (cause, particle id) of the first bad owned fluid particle, (0, -1) if none."""
+    x0, y0, x1, y1 = box
+    lo, hi = band
+    for i in range(i0, i1):
+        if kind[i] != 0:
+            continue
+        if not (np.isfinite(x[i]) and np.isfinite(y[i]) and np.isfinite(vx[i]) and np.isfinite(vy[i])):
+            return 1, ids[i]
+        if not np.isfinite(U[i]):
+            return 2, ids[i]
+        if x[i] < x0 or x[i] > x1 or y[i] < y0 or y[i] > y1:
+            return 3, ids[i]
+        if check_density:
+            ratio = rho[i] / rho0[i]
+            if not (ratio >= lo and ratio <= hi):
+                return 4, ids[i]
+    return 0, -1

@@ -1,0 +1,277 @@
+"""The step pipeline, assembled from the scene's physics.
+
+Each physical effect is one small Stage that calls its Numba kernel on the owned particles.
+A stage declares the neighbour fields it reads (`halo_reads`) and the fields it writes;
+the Pipeline refreshes exactly the halo fields that are stale before a stage needs them,
+so a field crosses the strip edges only when it changed and a kernel is about to read it.
+Only the stages a scene calls for are in its pipeline:
+  motion off   -> no density update, EOS, wall pressure, momentum, drift (positions are fixed);
+  no heat      -> no temperature update and no conduction;
+  no boundary  -> no wall-pressure stage.
+"""
+import math
+import time
+
+import numpy as np
+
+from psph.particles import ALL_FIELDS, FLUID, PERSISTENT
+from psph.physics import boundaries, conduction, density, eos, integrate, momentum
+from psph import timestep
+
+DERIVED = frozenset(ALL_FIELDS) - frozenset(PERSISTENT)
+
+
+class State:
+    """Everything a stage needs: local particles, owned range, cell list and parameters."""
+
+    def __init__(self, scene, layout, domain, kernel_params, law, law_par):
+        self.scene, self.layout, self.domain = scene, layout, domain
+        self.P = None
+        self.i0 = self.i1 = 0
+        self.nb = None
+        self.kp = kernel_params
+        self.law, self.par = law, law_par
+        self.gravity = tuple(float(g) for g in scene["physics"]["gravity"])
+        self.h = layout.h
+        self.t = 0.0
+        self.step = 0
+        self.dt = 0.0
+        self.limits = {}
+        self.static_limits = {}
+        self.failure = (0, -1)
+
+    def owned(self):
+        return slice(self.i0, self.i1)
+
+
+class Stage:
+    name = "stage"
+    halo_reads = ()
+    writes = ()
+    rebuilds_halo = False
+
+    def run(self, s: State):
+        raise NotImplementedError
+
+
+class Neighbours(Stage):
+    """Migrate particles to their strip's rank, sort by cell, rebuild the halo (and rebalance)."""
+    name = "neighbours"
+    rebuilds_halo = True
+
+    def __init__(self, rebalance_every=50, threshold=1.05):
+        self.rebalance_every, self.threshold = rebalance_every, threshold
+
+    def run(self, s):
+        d = s.domain
+        owned = s.P.take(s.owned())
+        if d.size > 1 and s.step % self.rebalance_every == 0 and d.imbalance(len(owned)) > self.threshold:
+            s.P, s.i0, s.i1, s.nb = d.rebalance(owned)
+        else:
+            s.P, s.i0, s.i1, s.nb = d.redistribute(owned)
+
+
+class Density(Stage):
+    name = "density"
+    halo_reads = ("x", "y")
+    writes = ("n", "rho")
+
+    def run(self, s):
+        density.number_density(s.i0, s.i1, s.nb, s.kp, s.P["x"], s.P["y"], s.P["n"])
+        density.mass_density(s.i0, s.i1, s.P["m"], s.P["n"], s.P["rho"])
+
+
+class Temperature(Stage):
+    name = "temperature"
+    writes = ("T",)
+
+    def run(self, s):
+        eos.temperature_from_energy(s.i0, s.i1, s.P["kind"], s.P["U"], s.P["cp"], s.P["T"])
+
+
+class EquationOfState(Stage):
+    name = "eos"
+    writes = ("p",)
+
+    def run(self, s):
+        P = s.P
+        eos.pressure(s.i0, s.i1, s.law, s.par, P["kind"], P["rho"], P["rho0"], P["T"], P["p"])
+
+
+class WallBoundary(Stage):
+    name = "wall_pressure"
+    halo_reads = ("p", "rho", "vx", "vy", "T")
+    writes = ("p", "rho", "n", "wall_vx", "wall_vy")
+
+    def run(self, s):
+        P = s.P
+        boundaries.wall_pressure(s.i0, s.i1, s.nb, s.kp, s.law, s.par, s.gravity, P["kind"], P["x"], P["y"],
+                                 P["vx"], P["vy"], P["m"], P["n"], P["rho"], P["rho0"], P["T"], P["p"],
+                                 P["wall_vx"], P["wall_vy"])
+
+
+class Momentum(Stage):
+    name = "momentum"
+    halo_reads = ("p", "n", "vx", "vy", "wall_vx", "wall_vy")
+    writes = ("ax", "ay")
+
+    def __init__(self, viscous: bool):
+        self.viscous = viscous
+
+    def run(self, s):
+        P = s.P
+        momentum.momentum_rate(s.i0, s.i1, s.nb, s.kp, s.gravity, self.viscous, P["kind"], P["x"], P["y"],
+                               P["vx"], P["vy"], P["wall_vx"], P["wall_vy"], P["m"], P["n"], P["p"],
+                               P["mu"], P["ax"], P["ay"])
+
+
+class Conduction(Stage):
+    name = "conduction"
+    halo_reads = ("T", "n")
+    writes = ("dUdt",)
+
+    def run(self, s):
+        P = s.P
+        conduction.conduction_rate(s.i0, s.i1, s.nb, s.kp, P["kind"], P["x"], P["y"], P["m"], P["n"],
+                                   P["T"], P["kappa"], P["dUdt"])
+
+
+class Kick(Stage):
+    """Half a leapfrog kick of velocity (motion) and internal energy (heat)."""
+    name = "kick"
+
+    def __init__(self, motion: bool, heat: bool):
+        self.motion, self.heat = motion, heat
+        self.writes = (("vx", "vy") if motion else ()) + (("U",) if heat else ())
+
+    def run(self, s):
+        P = s.P
+        if self.motion:
+            integrate.kick_velocity(s.i0, s.i1, P["kind"], 0.5 * s.dt, P["vx"], P["vy"], P["ax"], P["ay"])
+        if self.heat:
+            integrate.kick_energy(s.i0, s.i1, P["kind"], 0.5 * s.dt, P["U"], P["dUdt"])
+
+
+class Drift(Stage):
+    name = "drift"
+    writes = ("x", "y")
+
+    def run(self, s):
+        P = s.P
+        integrate.drift(s.i0, s.i1, P["kind"], s.dt, P["x"], P["y"], P["vx"], P["vy"])
+
+
+class TimeStep(Stage):
+    """Limits (3) and (4) on owned particles, the blow-up check, and ONE global MIN reduce.
+
+    A MIN is exact, so dt is the same bit pattern on any number of ranks. The failure code
+    travels in the same reduce, encoded as -(cause * 2^40 + id).
+    """
+    name = "timestep"
+
+    def __init__(self, scene, motion: bool, heat: bool, viscous: bool):
+        tm = scene["time"]
+        self.const = {k: float(tm[k]) for k in timestep.LIMITS}
+        self.motion, self.heat, self.viscous = motion, heat, viscous
+        lo, hi = scene["checks"]["density_band"]
+        self.band = (float(lo), float(hi))
+        self.fixed_dt = float(tm.get("dt", 0.0) or 0.0)
+
+    def local_limits(self, s):
+        P, i0, i1, h = s.P, s.i0, s.i1, s.h
+        lim = dict.fromkeys(timestep.LIMITS, math.inf)
+        if self.motion:
+            if self.viscous:
+                fluid = P["kind"][i0:i1] == FLUID
+                nu = (P["mu"][i0:i1][fluid] / P["rho0"][i0:i1][fluid]).max(initial=0.0)
+                lim["viscous"] = timestep.viscous_limit(self.const["viscous"], h, nu)
+            c = eos.max_sound_speed(i0, i1, s.law, s.par, P["kind"], P["rho"], P["rho0"], P["T"])
+            lim["cfl"] = timestep.cfl_limit(self.const["cfl"], h, c)
+            a = momentum.max_acceleration(i0, i1, P["kind"], P["ax"], P["ay"])
+            lim["force"] = timestep.force_limit(self.const["force"], h, a)
+        if self.heat:
+            f = timestep.conduction_limit_factor(i0, i1, P["kind"], P["rho"], P["cp"], P["kappa"])
+            lim["conduction"] = timestep.conduction_limit(self.const["conduction"], h, f)
+        return lim
+
+    def run(self, s):
+        P = s.P
+        if self.motion or not s.limits:
+            s.static_limits = self.local_limits(s)
+        cause, pid = integrate.check_state(s.i0, s.i1, P["kind"], P["id"], P["x"], P["y"], P["vx"], P["vy"],
+                                           P["U"], P["rho"], P["rho0"], s.layout.box, self.band, self.motion)
+        code = -(float(cause) * 2.0**40 + float(max(pid, 0))) if cause else 0.0
+        values = [s.static_limits[k] for k in timestep.LIMITS] + [code]
+        reduced = s.domain.comm.min_array(values)
+        s.limits = dict(zip(timestep.LIMITS, (float(v) for v in reduced[:-1])))
+        if reduced[-1] < 0:
+            v = int(-reduced[-1])
+            s.failure = (v >> 40, v & ((1 << 40) - 1))
+        else:
+            s.failure = (0, -1)
+
+
+class Pipeline:
+    """Setup stages (run once) and step stages (run every step), with halo bookkeeping and timers."""
+
+    def __init__(self, setup, step, domain):
+        self.setup, self.step, self.domain = setup, step, domain
+        self.stale = set(DERIVED)
+        self.timers = {}
+
+    def names(self):
+        return [st.name for st in self.step]
+
+    def _timed(self, name, fn, *args):
+        t = time.perf_counter()
+        fn(*args)
+        rec = self.timers.setdefault(name, [0, 0.0])
+        rec[0] += 1
+        rec[1] += time.perf_counter() - t
+
+    def run(self, stages, s):
+        for st in stages:
+            need = [f for f in st.halo_reads if f in self.stale]
+            if need:
+                self._timed("halo_exchange", self.domain.update_halo, s.P, need)
+                self.stale.difference_update(need)
+            self._timed(st.name, st.run, s)
+            if st.rebuilds_halo:
+                self.stale = set(DERIVED)
+            else:
+                self.stale.update(st.writes)
+
+
+def scene_physics(scene, layout):
+    """Which effects this scene calls for."""
+    P = layout.particles
+    fluid = P["kind"] == FLUID
+    motion = bool(scene["physics"]["motion"])
+    heat = bool(scene["physics"]["conduction"]) and bool(np.any(P["kappa"][fluid] > 0))
+    viscous = motion and bool(np.any(P["mu"] > 0))
+    boundaries_present = bool(np.any(~fluid))
+    uses_T = heat or eos.USES_TEMPERATURE[eos.LAWS[scene["eos"]["law"]]]
+    return dict(motion=motion, heat=heat, viscous=viscous, boundaries=boundaries_present, temperature=uses_T,
+                gravity=any(g != 0 for g in scene["physics"]["gravity"]))
+
+
+def build_pipeline(scene, layout, domain) -> Pipeline:
+    ph = scene_physics(scene, layout)
+    motion, heat = ph["motion"], ph["heat"]
+    rates = []
+    if motion:
+        rates += [EquationOfState()]
+        if ph["boundaries"]:
+            rates += [WallBoundary()]
+        rates += [Momentum(ph["viscous"])]
+    if heat:
+        rates += [Conduction()]
+    tstep = TimeStep(scene, motion, heat, ph["viscous"])
+    temperature = [Temperature()] if ph["temperature"] else []
+    setup = [Neighbours(), Density()] + temperature + rates + [tstep]
+    kick = Kick(motion, heat)
+    if motion:
+        step = [kick, Drift(), Neighbours(), Density()] + (temperature if heat else []) + rates + [kick, tstep]
+    else:
+        step = [kick] + temperature + rates + [kick, tstep]
+    return Pipeline(setup, step, domain)

@@ -1,0 +1,396 @@
+"""Scene schema (declarative data) and its validator.
+
+SCHEMA describes every table and key of a scene file; `validate(raw)` turns a raw
+TOML dict into a new plain nested dict with every default filled in, numbers as
+floats and vectors as [float, float]. The first problem found raises SceneError
+naming the field path (e.g. "initial.regions[2].T") and the fix.
+
+Shape of the validated dict (keys in schema order):
+  * every key of every table is present, except keys that belong to a variant
+    not selected (eos keys of another law, region geometry of another shape,
+    walls.<side>.T unless type = "fixed"): those are absent;
+  * optional keys without a default (the region overrides kappa/cp/rho0/mu)
+    are present with value None, meaning "inherit from [material]";
+  * walls.<side>.kappa and bodies[i].kappa default to material.kappa,
+    time.output_interval to time.end / 10.
+A value of None in the input counts as absent, so validate(validate(x)) == validate(x).
+"""
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+import operator
+
+from ..errors import SceneError
+from .tomlio import value_text
+
+REQUIRED = "<required>"
+ABSOLUTE_ZERO_C = -273.15
+
+
+def field(type_, doc, default=REQUIRED, units="", **rules):
+    """One key. type_: number|int|bool|str|vec2. rules: gt ge le choices nonzero
+    nonempty optional (absent -> None) default_from ("key" sibling or "table.key")
+    with optional scale."""
+    spec = {"type": type_, "doc": doc, "units": units, **rules}
+    if default is not REQUIRED:
+        spec["default"] = default
+    elif "default_from" not in rules and not rules.get("optional"):
+        spec["required"] = True
+    return spec
+
+
+def table(fields, doc, select=None, variants=None, type_="table"):
+    """A table (or, with type_="tables", an array of tables). With `select`, the
+    value of that key picks a variant: {choice: {key: REQUIRED | default}}; keys
+    of the other variants are rejected."""
+    spec = {"type": type_, "doc": doc, "fields": fields}
+    if select:
+        fields[select]["choices"] = tuple(variants)
+        spec.update(select=select, variants=variants)
+    return spec
+
+
+def temperature(doc, default=REQUIRED, **rules):
+    return field("number", doc, default, "degC", ge=ABSOLUTE_ZERO_C, **rules)
+
+
+MATERIAL = {
+    "rho0": field("number", "reference density", 1000.0, "kg/m^3", gt=0.0),
+    "mu": field("number", "dynamic viscosity", 0.001, "Pa s", ge=0.0),
+    "cp": field("number", "specific heat capacity", 4181.0, "J/(kg degC)", gt=0.0),
+    "kappa": field("number", "thermal conductivity", 50.0, "W/(m degC)", ge=0.0),
+}
+
+# Region overrides: same bounds as [material], None = inherit.
+REGION_OVERRIDES = {
+    key: {**{k: v for k, v in spec.items() if k != "default"}, "optional": True,
+          "doc": spec["doc"] + " inside the region (default: inherit)"}
+    for key, spec in MATERIAL.items()
+}
+
+POINT = "[x, y]"
+REGION = table({
+    "shape": field("str", "region shape"),
+    "lower": field("vec2", "box lower-left corner " + POINT, units="m"),
+    "upper": field("vec2", "box upper-right corner " + POINT, units="m"),
+    "center": field("vec2", "circle centre " + POINT, units="m"),
+    "radius": field("number", "circle radius", units="m", gt=0.0),
+    "point": field("vec2", "a point on the half-plane boundary", units="m"),
+    "normal": field("vec2", "half-plane normal; region is (r - point).normal > 0", nonzero=True),
+    "a": field("number", "sinusoid offset a in y = a + b sin(k x + phase)", units="m"),
+    "b": field("number", "sinusoid amplitude b", units="m"),
+    "k": field("number", "sinusoid wavenumber k", units="1/m"),
+    "phase": field("number", "sinusoid phase", units="rad"),
+    "side": field("str", "which side of the sinusoid is the region", choices=("below", "above")),
+    "T": temperature("initial temperature inside the region"),
+    **REGION_OVERRIDES,
+}, "initial-condition region, applied in order (later wins)", select="shape", variants={
+    "box": {"lower": REQUIRED, "upper": REQUIRED},
+    "circle": {"center": REQUIRED, "radius": REQUIRED},
+    "half-plane": {"point": REQUIRED, "normal": REQUIRED},
+    "sinusoid": {"a": REQUIRED, "b": REQUIRED, "k": REQUIRED, "phase": 0.0, "side": REQUIRED},
+}, type_="tables")
+
+WALL_KAPPA = field("number", "wall thermal conductivity", units="W/(m degC)", ge=0.0,
+                   default_from="material.kappa")
+
+
+def wall_side(name):
+    return table({
+        "type": field("str", "boundary type ('open' = no wall particles)", "adiabatic"),
+        "T": temperature("fixed wall temperature"),
+        "kappa": WALL_KAPPA,
+    }, f"{name} wall", select="type", variants={"adiabatic": {}, "fixed": {"T": REQUIRED}, "open": {}})
+
+
+SCHEMA = table({
+    "name": field("str", "scene name", nonempty=True),
+    "description": field("str", "one-line description", ""),
+    "domain": table({
+        "size": field("vec2", "[Lx, Ly]; the material region is [0,Lx] x [0,Ly]", units="m", gt=0.0),
+    }, "problem space"),
+    "particles": table({
+        "dx": field("number", "initial particle spacing", 0.02, "m", gt=0.0),
+        "h_over_dx": field("number", "smoothing length h / dx", 1.3, ge=1.0, le=2.5),
+        "kernel": field("str", "smoothing kernel", "cubic", choices=("cubic", "wendland")),
+    }, "particle resolution"),
+    "material": table(MATERIAL, "properties of the material (fluid or solid) particles"),
+    "initial": table({
+        "T": temperature("background initial temperature", 60.0),
+        "regions": REGION,
+    }, "initial condition"),
+    "walls": table({
+        "layers": field("int", "wall particle layers (0 = auto = ceil(2h/dx))", 0, ge=0),
+        **{side: wall_side(side) for side in ("left", "right", "bottom", "top")},
+    }, "enclosing walls (outside the domain)"),
+    "bodies": table({
+        "shape": field("str", "body shape", "circle"),
+        "center": field("vec2", "circle centre " + POINT, units="m"),
+        "radius": field("number", "circle radius", units="m", gt=0.0),
+        "T": temperature("fixed body temperature"),
+        "kappa": field("number", "body thermal conductivity", units="W/(m degC)", ge=0.0,
+                       default_from="material.kappa"),
+    }, "fixed-temperature solid bodies", select="shape",
+        variants={"circle": {"center": REQUIRED, "radius": REQUIRED}}, type_="tables"),
+    "eos": table({
+        "law": field("str", "equation of state"),
+        "c0": field("number", "speed of sound", units="m/s", gt=0.0),
+        "gamma": field("number", "exponent gamma", gt=0.0),
+        "p_background": field("number", "background pressure", units="Pa"),
+        "c0_sq": field("number", "energy-EOS constant c0^2 in p = c0^2 T (rho/rho0)^gamma",
+                       units="Pa/degC", gt=0.0),
+    }, "equation of state", select="law", variants={
+        "morris": {"c0": REQUIRED, "p_background": 0.0},
+        "tait": {"c0": REQUIRED, "gamma": 7.0, "p_background": 0.0},
+        "energy": {"c0_sq": REQUIRED, "gamma": REQUIRED},
+    }),
+    "physics": table({
+        "motion": field("bool", "move particles (false = pure conduction)", True),
+        "conduction": field("bool", "conduct heat", True),
+        "gravity": field("vec2", "gravitational acceleration", [0.0, 0.0], "m/s^2"),
+    }, "which physics run"),
+    "time": table({
+        "end": field("number", "end time", units="s", gt=0.0),
+        "output_interval": field("number", "time between snapshots (default end/10)", units="s",
+                                 gt=0.0, default_from="end", scale=0.1),
+        "dt": field("number", "fixed time step (0 = automatic)", 0.0, "s", ge=0.0),
+        "viscous": field("number", "viscous time-step constant (eq. 3)", 0.125, gt=0.0),
+        "cfl": field("number", "CFL time-step constant (eq. 3)", 0.25, gt=0.0),
+        "force": field("number", "force time-step constant (eq. 3)", 0.25, gt=0.0),
+        "conduction": field("number", "conduction time-step constant (eq. 4)", 0.25, gt=0.0),
+        "max_steps": field("int", "step limit (0 = none)", 0, ge=0),
+    }, "time stepping"),
+    "checks": table({
+        "density_band": field("vec2", "allowed rho/rho0 band on fluid particles; outside = blow-up",
+                              [0.5, 2.0], gt=0.0),
+    }, "blow-up detection"),
+}, "scene")
+
+
+# ---------------------------------------------------------------- validation
+
+def _join(path, key):
+    return f"{path}.{key}" if path else key
+
+
+def _describe(value):
+    if isinstance(value, bool):
+        return f"{str(value).lower()} (a boolean)"
+    if isinstance(value, dict):
+        return "a table"
+    return repr(value)
+
+
+def _is_number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _finite(v, path):
+    if not math.isfinite(v):
+        raise SceneError(path, f"must be a finite number (got {v!r})")
+    return float(v)
+
+
+def _as_vec2(v, path):
+    if not (isinstance(v, (list, tuple)) and len(v) == 2 and all(map(_is_number, v))):
+        return None
+    return [_finite(c, path) for c in v]
+
+
+# type -> (converter returning None when the type is wrong, what was expected)
+_TYPES = {
+    "number": (lambda v, p: _finite(v, p) if _is_number(v) else None, "a number"),
+    "int": (lambda v, p: v if isinstance(v, int) and not isinstance(v, bool) else None, "an integer"),
+    "bool": (lambda v, p: v if isinstance(v, bool) else None, "true or false"),
+    "str": (lambda v, p: v if isinstance(v, str) else None, "a string"),
+    "vec2": (_as_vec2, "an array of 2 numbers [x, y]"),
+}
+_BOUNDS = (("gt", operator.gt, ">"), ("ge", operator.ge, ">="),
+           ("lt", operator.lt, "<"), ("le", operator.le, "<="))
+
+
+def _lookup(root, siblings, ref):
+    if "." not in ref:
+        return siblings[ref]
+    node = root
+    for part in ref.split("."):
+        node = node[part]
+    return node
+
+
+def _check_scalar(spec, value, path):
+    convert, expected = _TYPES[spec["type"]]
+    out = convert(value, path)
+    if out is None:
+        raise SceneError(path, f"expected {expected}, got {_describe(value)}")
+    if "choices" in spec and out not in spec["choices"]:
+        allowed = ", ".join(repr(c) for c in spec["choices"])
+        raise SceneError(path, f"must be one of {allowed} (got {out!r})")
+    if spec.get("nonempty") and not out:
+        raise SceneError(path, "must not be empty")
+    if spec.get("nonzero") and not any(out):
+        raise SceneError(path, f"must be nonzero (got {out!r})")
+    components = out if spec["type"] == "vec2" else [out]
+    for rule, compare, symbol in _BOUNDS:
+        if rule in spec and not all(compare(c, spec[rule]) for c in components):
+            what = "both components must be" if spec["type"] == "vec2" else "must be"
+            raise SceneError(path, f"{what} {symbol} {spec[rule]:g} (got {out!r})")
+    return out
+
+
+def _missing(spec, path, root, siblings):
+    if "default" in spec:
+        return copy.deepcopy(spec["default"])
+    if "default_from" in spec:
+        return _lookup(root, siblings, spec["default_from"]) * spec.get("scale", 1.0)
+    if spec.get("optional"):
+        return None
+    if "required_for" in spec:
+        raise SceneError(path, f"required for {spec['required_for']}")
+    hint = spec["doc"] + (f", {spec['units']}" if spec.get("units") else "")
+    if "choices" in spec:
+        hint += "; one of " + ", ".join(repr(c) for c in spec["choices"])
+    raise SceneError(path, f"required key is missing ({hint})")
+
+
+def _value(spec, value, path, root, siblings):
+    kind = spec["type"]
+    if kind == "table":
+        return _table(spec, {} if value is None else value, path, root)
+    if kind == "tables":
+        if value is None:
+            return []
+        if not isinstance(value, list):
+            raise SceneError(path, f"expected an array of tables ([[{path}]]), got {_describe(value)}")
+        return [_table(spec, item, f"{path}[{i}]", root) for i, item in enumerate(value)]
+    if value is None:
+        return _missing(spec, path, root, siblings)
+    return _check_scalar(spec, value, path)
+
+
+def _unknown_key(path, key, fields):
+    full = _join(path, key)
+    close = difflib.get_close_matches(key, list(fields), n=1)
+    if close:
+        return SceneError(full, f"unknown key, did you mean {_join(path, close[0])}?")
+    message = "unknown key; valid keys are " + ", ".join(fields)
+    home = _KEY_HOMES.get(key)
+    if home:
+        message += f" (did you mean to put it in {home}?)"
+    return SceneError(full, message)
+
+
+def _table(spec, raw, path, root=None):
+    if not isinstance(raw, dict):
+        raise SceneError(path, f"expected a table, got {_describe(raw)}")
+    fields = spec["fields"]
+    for key in raw:
+        if key not in fields:
+            raise _unknown_key(path, key, fields)
+    out = {}
+    root = out if root is None else root
+    inactive, chosen, choice = set(), {}, None
+    if "select" in spec:
+        select = spec["select"]
+        choice = _value(fields[select], raw.get(select), _join(path, select), root, out)
+        variants = spec["variants"]
+        chosen = variants[choice]
+        inactive = set().union(*variants.values()) - set(chosen)
+        for key in fields:
+            if key in inactive and raw.get(key) is not None:
+                users = [c for c, keys in variants.items() if key in keys]
+                names = ", ".join(repr(c) for c in users)
+                raise SceneError(_join(path, key), (
+                    f"used only by {select}{'s' if len(users) > 1 else ''} {names}; remove it or set "
+                    f"{_join(path, select)} = {users[0]!r}"))
+    for key, fspec in fields.items():
+        if key in inactive:
+            continue
+        if key in chosen:
+            fspec = {k: v for k, v in fspec.items() if k not in ("required", "default")}
+            if chosen[key] is REQUIRED:
+                fspec["required_for"] = f"{spec['select']} {choice!r}"
+            else:
+                fspec["default"] = chosen[key]
+        out[key] = _value(fspec, raw.get(key), _join(path, key), root, out)
+    return out
+
+
+def _collect_homes(spec, path, homes):
+    for key, fspec in spec["fields"].items():
+        homes.setdefault(key, f"[[{path}]]" if spec["type"] == "tables" else f"[{path}]" if path else "the top level")
+        if fspec["type"] in ("table", "tables"):
+            _collect_homes(fspec, _join(path, key), homes)
+    return homes
+
+
+_KEY_HOMES = _collect_homes(SCHEMA, "", {})
+
+
+# ------------------------------------------------------------ cross-field checks
+
+def _check_dx(scene):
+    dx, limit = scene["particles"]["dx"], min(scene["domain"]["size"]) / 4
+    if dx > limit:
+        raise SceneError("particles.dx", (
+            f"{dx:g} m is larger than the domain allows (at most min(domain.size)/4 = "
+            f"{limit:g} m); use a smaller dx"))
+
+
+def _check_boxes(scene):
+    for i, region in enumerate(scene["initial"]["regions"]):
+        if region["shape"] == "box" and not all(l < u for l, u in zip(region["lower"], region["upper"])):
+            raise SceneError(f"initial.regions[{i}].upper", (
+                f"must be above and right of lower in both x and y "
+                f"(lower = {region['lower']!r}, upper = {region['upper']!r})"))
+
+
+def _check_open_walls(scene):
+    for side in ("left", "right", "bottom", "top"):
+        if scene["walls"][side]["type"] == "open" and scene["physics"]["motion"]:
+            raise SceneError(f"walls.{side}.type", (
+                "'open' (no wall particles) is allowed only with physics.motion = false; "
+                "use 'adiabatic' or set physics.motion = false"))
+
+
+def _check_density_band(scene):
+    lower, upper = scene["checks"]["density_band"]
+    if not lower < upper:
+        raise SceneError("checks.density_band", f"lower bound must be < upper bound (got [{lower!r}, {upper!r}])")
+
+
+CROSS_CHECKS = (_check_dx, _check_boxes, _check_open_walls, _check_density_band)
+
+
+def validate(raw: dict) -> dict:
+    """Validate a raw scene dict (as read by tomllib); return a new dict with all
+    defaults filled (structure: see module docstring). Raises SceneError."""
+    if not isinstance(raw, dict):
+        raise SceneError("", f"a scene must be a table of keys, got {_describe(raw)}")
+    scene = _table(SCHEMA, raw, "")
+    for check in CROSS_CHECKS:
+        check(scene)
+    return scene
+
+
+def reference(spec=SCHEMA, path=""):
+    """Yield (key path, type, default as TOML / 'required' / 'optional', units, doc) per key, for docs."""
+    for key, fspec in spec["fields"].items():
+        full = _join(path, key + ("[]" if fspec["type"] == "tables" else ""))
+        if fspec["type"] in ("table", "tables"):
+            yield from reference(fspec, full)
+            continue
+        if "default" in fspec:
+            default = value_text(fspec["default"])
+        elif "default_from" in fspec:
+            default = f"= {fspec['default_from']}" + (f" * {fspec['scale']}" if "scale" in fspec else "")
+        else:
+            default = "optional" if fspec.get("optional") else "required"
+        if "variants" in spec and key != spec["select"]:
+            users = [c for c, keys in spec["variants"].items() if key in keys]
+            if users:
+                default = ", ".join(f"{c}: {spec['variants'][c][key]}".replace(REQUIRED, "required")
+                                    for c in users)
+        yield full, fspec["type"], default, fspec.get("units", ""), fspec["doc"]

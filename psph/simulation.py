@@ -1,0 +1,214 @@
+"""A run: layout -> strips -> pipeline -> step loop with outputs, diagnostics and the run log."""
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+import psph
+from psph.errors import BlowUp, PsphError
+from psph.io.diagnostics import DiagnosticsCSV
+from psph.io.snapshots import SnapshotWriter
+from psph.parallel import Domain
+from psph.particles import BODY, FLUID, KIND_NAMES, SNAPSHOT_FIELDS, WALL
+from psph.physics import eos
+from psph.physics.integrate import CAUSES
+from psph.pipeline import State, build_pipeline, scene_physics
+from psph.scene.layout import build_layout
+from psph.scene.tomlio import dumps as scene_to_toml
+from psph.sph.kernels import KERNELS, SUPPORT, normalisation
+from psph.sph.neighbours import Grid, count_pairs
+from psph import timestep
+
+
+class Simulation:
+    def __init__(self, scene, comm, out_dir=None, progress=False):
+        self.scene, self.comm, self.out_dir = scene, comm, out_dir
+        self.progress = progress and comm.rank == 0
+        self.layout = build_layout(scene)
+        lay = self.layout
+        kernel = KERNELS[scene["particles"]["kernel"]]
+        support = SUPPORT * lay.h
+        x0, y0, x1, y1 = lay.box
+        self.grid = Grid(x0, y0, x1, y1, support)
+        self.domain = Domain(comm, self.grid)
+        law, par = eos.law_parameters(scene["eos"])
+        kp = (kernel, lay.h, normalisation(kernel, 2, lay.h), support * support)
+        self.state = State(scene, lay, self.domain, kp, law, par)
+        self.physics = scene_physics(scene, lay)
+        self.pipeline = build_pipeline(scene, lay, self.domain)
+        s = self.state
+        s.P, s.i0, s.i1, s.nb = self.domain.distribute(lay.particles)
+        self.pipeline.run(self.pipeline.setup, s)
+        self.counts = {KIND_NAMES[k]: lay.count(k) for k in (FLUID, WALL, BODY)}
+        self.n_total = len(lay.particles)
+        fixed = float(scene["time"].get("dt", 0.0) or 0.0)
+        name, value = timestep.binding(s.limits)
+        if not math.isfinite(value) and fixed <= 0:
+            raise PsphError("physics: nothing evolves in this scene (motion and conduction both off, or no "
+                            "conductivity); set physics.motion = true or a material kappa > 0")
+        if fixed > 0 and fixed > value:
+            raise PsphError(f"time.dt: {fixed:g} s cannot be stable: the {name} limit is {value:.4g} s; "
+                            f"use time.dt <= {value:.4g} or time.dt = 0 for automatic steps")
+
+    # --- time step ------------------------------------------------------------------------
+    def next_dt(self, t_target):
+        fixed = float(self.scene["time"].get("dt", 0.0) or 0.0)
+        dt = fixed if fixed > 0 else min(self.state.limits.values())
+        remaining = t_target - self.state.t
+        # land exactly on output times; split the last stretch evenly rather than take a sliver
+        if remaining <= dt * (1 + 1e-12):
+            return remaining
+        if remaining < 2 * dt:
+            return 0.5 * remaining
+        return dt
+
+    # --- observables ------------------------------------------------------------------------
+    def diagnostics(self):
+        s = self.state
+        P, sl = s.P, s.owned()
+        fl = P["kind"][sl] == FLUID
+        m, vx, vy = P["m"][sl][fl], P["vx"][sl][fl], P["vy"][sl][fl]
+        U, T = P["U"][sl][fl], P["T"][sl][fl]
+        sums = self.comm.sum_array([0.5 * np.sum(m * (vx * vx + vy * vy)), np.sum(m * U), np.sum(m)])
+        maxs = self.comm.max_array([np.sqrt(vx * vx + vy * vy).max(initial=0.0), T.max(initial=-np.inf),
+                                    -T.min(initial=np.inf)])
+        return dict(time=s.t, step=s.step, dt=s.dt, kinetic_energy=sums[0], internal_energy=sums[1],
+                    total_mass=sums[2], max_speed=maxs[0], T_min=-maxs[2], T_max=maxs[1])
+
+    def snapshot_fields(self):
+        s = self.state
+        return {f: s.P[f][s.owned()].copy() for f in SNAPSHOT_FIELDS}
+
+    def pair_count(self):
+        s = self.state
+        return self.comm.sum_int(count_pairs(s.nb, s.i0, s.i1, s.P["x"], s.P["y"], s.kp[3]))
+
+    # --- the run --------------------------------------------------------------------------
+    def run(self, end_time=None):
+        scene, s, comm = self.scene, self.state, self.comm
+        end = float(end_time if end_time is not None else scene["time"]["end"])
+        interval = float(scene["time"]["output_interval"])
+        max_steps = int(scene["time"].get("max_steps", 0) or 0)
+        out = self.out_dir
+        writer = diag = None
+        if out:
+            if comm.rank == 0:
+                os.makedirs(out, exist_ok=True)
+            comm.barrier()
+            writer = SnapshotWriter(os.path.join(out, "snapshots.h5"), comm, scene_to_toml(scene), psph.__version__)
+            diag = DiagnosticsCSV(os.path.join(out, "diagnostics.csv")) if comm.rank == 0 else None
+        outputs = 0
+        status, message = "ok", ""
+        wall0 = time.perf_counter()
+        steps0 = s.step
+        bar = self._progress_bar(end)
+
+        def output():
+            nonlocal outputs
+            row = self.diagnostics()
+            if writer is not None:
+                writer.write(outputs, s.t, s.step, self.snapshot_fields())
+            if diag is not None:
+                diag.write_row(row)
+            outputs += 1
+            return row
+
+        self.last_row = output()
+        n_out = max(1, int(round(end / interval)))
+        try:
+            for k in range(1, n_out + 1):
+                t_target = end if k == n_out else k * interval
+                while s.t < t_target * (1 - 1e-14):
+                    s.dt = self.next_dt(t_target)
+                    self.pipeline.run(self.pipeline.step, s)
+                    s.step += 1
+                    s.t = t_target if abs(t_target - (s.t + s.dt)) < 1e-12 * max(1.0, t_target) else s.t + s.dt
+                    if s.failure[0]:
+                        cause, pid = s.failure
+                        raise BlowUp(self._blowup_message(cause, pid, outputs))
+                    if max_steps and s.step - steps0 >= max_steps:
+                        break
+                    if bar:
+                        bar.update(s.t)
+                self.last_row = output()
+                if max_steps and s.step - steps0 >= max_steps:
+                    break
+        except BlowUp as e:
+            status, message = "blow-up", str(e)
+            raise
+        finally:
+            if bar:
+                bar.close()
+            self.wall_seconds = time.perf_counter() - wall0
+            self.steps_run = s.step - steps0
+            if out:
+                self.write_run_log(os.path.join(out, "run.json"), status, message)
+        return self.last_row
+
+    def _blowup_message(self, cause, pid, outputs):
+        s = self.state
+        where = os.path.join(self.out_dir, "snapshots.h5") if self.out_dir else "(no output directory)"
+        last = f"last good snapshot Step#{outputs - 1} kept in {where}" if outputs else "no snapshot written"
+        return (f"blow-up at step {s.step} (t = {s.t:.6g} s): {CAUSES.get(cause, 'unknown cause')} "
+                f"(particle id {pid}); {last}")
+
+    def _progress_bar(self, end):
+        if not self.progress:
+            return None
+        return Progress(end, self.scene["name"])
+
+    def run_log(self, status="ok", message=""):
+        comm = self.comm
+        timers = {k: {"calls": v[0], "seconds": v[1]} for k, v in self.pipeline.timers.items()}
+        per_rank = comm.gather(dict(rank=comm.rank, owned=self.state.i1 - self.state.i0,
+                                    halo=list(self.domain.halo_sizes), kernels=timers,
+                                    comm_seconds=self.domain.comm.seconds,
+                                    halo_bytes=self.domain.halo_bytes, bytes_sent=comm.bytes_sent))
+        steps = max(self.steps_run, 1)
+        log = dict(scene=self.scene["name"], status=status, message=message, ranks=comm.size,
+                   physics=self.physics, pipeline=self.pipeline.names(), particles=dict(self.counts, total=self.n_total),
+                   steps=self.steps_run, simulated_time=self.state.t, wall_seconds=self.wall_seconds,
+                   particle_steps_per_second=self.n_total * self.steps_run / max(self.wall_seconds, 1e-12),
+                   kernels=timers, rebalances=self.domain.rebalances, per_rank=per_rank,
+                   bytes_exchanged_per_step=sum(r["bytes_sent"] for r in per_rank) / steps if per_rank else 0,
+                   psph_version=psph.__version__)
+        return log
+
+    def write_run_log(self, path, status, message):
+        log = self.run_log(status, message)
+        if self.comm.rank == 0:
+            with open(path, "w") as f:
+                json.dump(log, f, indent=2, default=float)
+
+
+class Progress:
+    """Progress on rank 0: a tqdm bar on a terminal, a line every 10 % otherwise."""
+
+    def __init__(self, end, name):
+        self.end, self.name = end, name
+        self.tty = sys.stderr.isatty()
+        self.next_mark = 0.1
+        self.bar = None
+        if self.tty:
+            from tqdm import tqdm
+            self.bar = tqdm(total=end, desc=name, unit="s", mininterval=0.5, file=sys.stderr,
+                            bar_format="{desc}: {percentage:3.0f}%|{bar}| t={n:.4g}/{total:.4g} s [{elapsed}<{remaining}]")
+        self.t0 = time.perf_counter()
+
+    def update(self, t):
+        if self.bar is not None:
+            self.bar.n = min(t, self.end)
+            self.bar.refresh() if time.perf_counter() - self.bar.last_print_t > 0.5 else None
+        elif t >= self.next_mark * self.end:
+            print(f"{self.name}: t = {t:.4g} / {self.end:.4g} s ({100 * t / self.end:.0f} %, "
+                  f"{time.perf_counter() - self.t0:.1f} s)", file=sys.stderr, flush=True)
+            while self.next_mark * self.end <= t:
+                self.next_mark += 0.1
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.n = self.bar.total if self.bar.n >= self.bar.total * 0.999 else self.bar.n
+            self.bar.close()

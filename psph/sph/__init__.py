@@ -1,0 +1,1 @@
+"""SPH building blocks: smoothing kernels and the cell-list neighbour search."""

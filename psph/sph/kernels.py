@@ -1,0 +1,70 @@
+"""Smoothing kernels W(r, h) and their gradient factor F(r) = (1/r) dW/dr.
+
+The gradient of W_ij with respect to r_i is r_ij * F(r_ij), so pair loops never divide
+by r (F is finite at r -> 0 for both kernels). Both kernels have compact support 2h.
+Normalisation depends on the dimension, which is a parameter here; the pair loops are 2D.
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+CUBIC = 0
+WENDLAND = 1
+KERNELS = {"cubic": CUBIC, "wendland": WENDLAND}
+SUPPORT = 2.0  # support radius in units of h, for every kernel here
+
+
+def normalisation(kernel: int, dim: int, h: float) -> float:
+    """sigma such that W integrates to one in `dim` dimensions."""
+    if kernel == CUBIC:
+        return {1: 2.0 / 3.0, 2: 10.0 / (7.0 * math.pi), 3: 1.0 / math.pi}[dim] / h**dim
+    if kernel == WENDLAND:
+        if dim == 1:
+            raise ValueError("Wendland C2 is defined here for 2D and 3D only")
+        return {2: 7.0 / (4.0 * math.pi), 3: 21.0 / (16.0 * math.pi)}[dim] / h**dim
+    raise ValueError(f"unknown kernel id {kernel}")
+
+
+@njit(cache=True)
+def kernel_w(kernel, q, sigma):
+    """W at q = r/h (sigma includes 1/h^dim)."""
+    if q >= 2.0:
+        return 0.0
+    if kernel == CUBIC:
+        if q < 1.0:
+            return sigma * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
+        t = 2.0 - q
+        return sigma * 0.25 * t * t * t
+    t = 1.0 - 0.5 * q
+    t2 = t * t
+    return sigma * t2 * t2 * (2.0 * q + 1.0)
+
+
+@njit(cache=True)
+def kernel_f(kernel, q, sigma, h):
+    """F = (1/r) dW/dr at q = r/h; negative inside the support."""
+    if q >= 2.0:
+        return 0.0
+    inv_h2 = 1.0 / (h * h)
+    if kernel == CUBIC:
+        if q < 1.0:
+            return sigma * inv_h2 * (-3.0 + 2.25 * q)
+        t = 2.0 - q
+        return -sigma * inv_h2 * 0.75 * t * t / q
+    t = 1.0 - 0.5 * q
+    return -5.0 * sigma * inv_h2 * t * t * t
+
+
+def lattice_number_density(kernel: int, h_over_dx: float, dim: int = 2) -> float:
+    """n0 = sum_j W(r_ij) over an infinite square lattice of spacing dx = 1.
+
+    Particle mass is rho0 / n0, so a particle inside a perfect lattice has rho = rho0 exactly.
+    """
+    h = h_over_dx
+    reach = int(math.ceil(SUPPORT * h)) + 1
+    axis = np.arange(-reach, reach + 1, dtype=np.float64)
+    grids = np.meshgrid(*([axis] * dim), indexing="ij")
+    r = np.sqrt(sum(g * g for g in grids)).ravel()
+    sigma = normalisation(kernel, dim, h)
+    return float(sum(kernel_w(kernel, ri / h, sigma) for ri in np.sort(r)))

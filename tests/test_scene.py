@@ -1,0 +1,386 @@
+"""Scene schema, validation errors, --set overrides, TOML round trip, built-in scenes."""
+import copy
+import tomllib
+
+import pytest
+
+from psph.errors import PsphError, SceneError
+from psph.scene import apply_overrides, builtin_path, list_builtin, load_scene
+from psph.scene.schema import reference, validate
+from psph.scene.tomlio import dumps
+
+MINIMAL = {
+    "name": "t",
+    "domain": {"size": [1, 1]},
+    "eos": {"law": "morris", "c0": 1},
+    "time": {"end": 10},
+}
+
+
+def scene(**sections):
+    """MINIMAL with sections replaced/merged (None removes a key)."""
+    raw = copy.deepcopy(MINIMAL)
+    for key, value in sections.items():
+        if value is None:
+            raw.pop(key, None)
+        elif isinstance(value, dict) and isinstance(raw.get(key), dict):
+            raw[key].update(value)
+        else:
+            raw[key] = value
+    return raw
+
+
+def with_eos(eos):
+    raw = scene()
+    raw["eos"] = eos
+    return raw
+
+
+def error(raw) -> SceneError:
+    with pytest.raises(SceneError) as info:
+        validate(raw)
+    return info.value
+
+
+# ------------------------------------------------------------------ errors
+
+def test_scene_error_str_and_attrs():
+    e = SceneError("eos.gamma", "bad")
+    assert (e.path, e.message, str(e)) == ("eos.gamma", "bad", "eos.gamma: bad")
+    assert str(SceneError("", "file-level")) == "file-level"
+    assert isinstance(e, PsphError)
+
+
+@pytest.mark.parametrize("raw, path, text", [
+    (with_eos({"law": "tait", "c0": 1, "gama": 4}), "eos.gama", "did you mean eos.gamma?"),
+    (scene(materal={"kappa": 1}), "materal", "did you mean material?"),
+    (scene(particles={"ddx": 0.1}), "particles.ddx", "did you mean particles.dx?"),
+    (scene(walls={"left": {"type": "fixed", "T": 1, "kapa": 2}}), "walls.left.kapa", "did you mean walls.left.kappa?"),
+    (scene(initial={"regions": [{"shape": "circle", "center": [0, 0], "radius": 1, "T": 1, "radus": 2}]}),
+     "initial.regions[0].radus", "did you mean initial.regions[0].radius?"),
+    (scene(bodies=[{"center": [0, 0], "radius": 1, "T": 1, "TT": 1}]), "bodies[0].TT", "unknown key"),
+])
+def test_unknown_key_did_you_mean(raw, path, text):
+    e = error(raw)
+    assert e.path == path and text in str(e) and str(e).startswith(path + ": ")
+
+
+def test_unknown_key_without_close_match_lists_keys_and_home():
+    e = error(scene(time={"gravity": [0, 1]}))
+    assert e.path == "time.gravity"
+    assert "valid keys are end, output_interval" in e.message and "[physics]" in e.message
+
+
+@pytest.mark.parametrize("raw, path, text", [
+    (scene(particles={"dx": "abc"}), "particles.dx", "expected a number, got 'abc'"),
+    (scene(time={"end": True}), "time.end", "expected a number, got true"),
+    (scene(particles={"dx": {"a": 1}}), "particles.dx", "expected a number, got a table"),
+    (scene(domain={"size": [1, "x"]}), "domain.size", "expected an array of 2 numbers"),
+    (scene(domain={"size": [1, 1, 1]}), "domain.size", "expected an array of 2 numbers"),
+    (scene(walls={"layers": 2.5}), "walls.layers", "expected an integer, got 2.5"),
+    (scene(physics={"motion": "yes"}), "physics.motion", "expected true or false, got 'yes'"),
+    (scene(walls=3), "walls", "expected a table, got 3"),
+    (scene(walls={"left": "fixed"}), "walls.left", "expected a table, got 'fixed'"),
+    (scene(initial={"regions": {"shape": "box"}}), "initial.regions", "expected an array of tables"),
+    (scene(name=5), "name", "expected a string, got 5"),
+    (scene(particles={"dx": float("nan")}), "particles.dx", "must be a finite number"),
+])
+def test_wrong_type(raw, path, text):
+    e = error(raw)
+    assert e.path == path and text in e.message
+
+
+@pytest.mark.parametrize("raw, path, text", [
+    (scene(material={"kappa": -1}), "material.kappa", "must be >= 0 (got -1.0)"),
+    (scene(material={"rho0": 0}), "material.rho0", "must be > 0 (got 0.0)"),
+    (scene(particles={"dx": -0.1}), "particles.dx", "must be > 0"),
+    (scene(particles={"h_over_dx": 3}), "particles.h_over_dx", "must be <= 2.5 (got 3.0)"),
+    (scene(particles={"h_over_dx": 0.5}), "particles.h_over_dx", "must be >= 1"),
+    (scene(domain={"size": [1, -1]}), "domain.size", "both components must be > 0"),
+    (scene(time={"end": 0}), "time.end", "must be > 0"),
+    (scene(time={"dt": -1}), "time.dt", "must be >= 0 (got -1.0)"),
+    (scene(time={"output_interval": 0}), "time.output_interval", "must be > 0"),
+    (scene(time={"max_steps": -1}), "time.max_steps", "must be >= 0"),
+    (scene(initial={"T": -300}), "initial.T", "must be >= -273.15"),
+    (scene(checks={"density_band": [0, 2]}), "checks.density_band", "must be > 0"),
+    (scene(name=""), "name", "must not be empty"),
+])
+def test_unphysical(raw, path, text):
+    e = error(raw)
+    assert e.path == path and text in e.message
+
+
+@pytest.mark.parametrize("raw, path, text", [
+    (scene(particles={"kernel": "cubik"}), "particles.kernel", "must be one of 'cubic', 'wendland' (got 'cubik')"),
+    (scene(eos={"law": "foo"}), "eos.law", "must be one of 'morris', 'tait', 'energy'"),
+    (scene(walls={"top": {"type": "hot"}}), "walls.top.type", "must be one of 'adiabatic', 'fixed', 'open'"),
+    (scene(initial={"regions": [{"shape": "star", "T": 1}]}), "initial.regions[0].shape", "must be one of"),
+])
+def test_choices(raw, path, text):
+    e = error(raw)
+    assert e.path == path and text in e.message
+
+
+@pytest.mark.parametrize("raw, path", [
+    (scene(name=None), "name"),
+    (scene(domain=None), "domain.size"),
+    (scene(eos=None), "eos.law"),
+    (scene(time=None), "time.end"),
+])
+def test_required(raw, path):
+    e = error(raw)
+    assert e.path == path and "required" in e.message
+
+
+def test_dx_larger_than_domain():
+    e = error(scene(domain={"size": [1, 1]}, particles={"dx": 0.5}))
+    assert str(e) == ("particles.dx: 0.5 m is larger than the domain allows "
+                      "(at most min(domain.size)/4 = 0.25 m); use a smaller dx")
+    validate(scene(particles={"dx": 0.25}))  # exactly the limit is fine
+
+
+@pytest.mark.parametrize("eos, path, text", [
+    ({"law": "morris", "c0": 1, "c0_sq": 1}, "eos.c0_sq",
+     "used only by law 'energy'; remove it or set eos.law = 'energy'"),
+    ({"law": "energy", "c0_sq": 1, "gamma": 4, "c0": 1}, "eos.c0", "used only by laws 'morris', 'tait'"),
+    ({"law": "morris", "c0": 1, "gamma": 7}, "eos.gamma", "used only by laws 'tait', 'energy'"),
+    ({"law": "energy", "gamma": 4, "p_background": 1}, "eos.p_background", "used only by laws"),
+    ({"law": "morris"}, "eos.c0", "required for law 'morris'"),
+    ({"law": "tait"}, "eos.c0", "required for law 'tait'"),
+    ({"law": "energy", "c0_sq": 0.05}, "eos.gamma", "required for law 'energy'"),
+    ({"law": "energy", "gamma": 4}, "eos.c0_sq", "required for law 'energy'"),
+])
+def test_eos_law_keys(eos, path, text):
+    e = error(with_eos(eos))
+    assert e.path == path and text in e.message
+
+
+def test_eos_defaults_per_law():
+    assert validate(with_eos({"law": "tait", "c0": 2}))["eos"] == {
+        "law": "tait", "c0": 2.0, "gamma": 7.0, "p_background": 0.0}
+    assert validate(with_eos({"law": "energy", "c0_sq": 0.05, "gamma": 4}))["eos"] == {
+        "law": "energy", "gamma": 4.0, "c0_sq": 0.05}
+
+
+def test_walls():
+    e = error(scene(walls={"left": {"type": "fixed"}}))
+    assert e.path == "walls.left.T" and "required for type 'fixed'" in e.message
+    e = error(scene(walls={"left": {"type": "adiabatic", "T": 3}}))
+    assert e.path == "walls.left.T" and "used only by type 'fixed'" in e.message
+    e = error(scene(walls={"right": {"type": "open"}}))
+    assert e.path == "walls.right.type" and "physics.motion = false" in e.message
+    ok = validate(scene(walls={"right": {"type": "open"}, "left": {"type": "fixed", "T": 80, "kappa": 3}},
+                        physics={"motion": False}, material={"kappa": 7}))
+    assert ok["walls"]["right"] == {"type": "open", "kappa": 7.0}
+    assert ok["walls"]["left"] == {"type": "fixed", "T": 80.0, "kappa": 3.0}
+    assert ok["walls"]["top"] == {"type": "adiabatic", "kappa": 7.0}
+
+
+def region_error(region, index=0):
+    regions = [{"shape": "circle", "center": [0, 0], "radius": 1, "T": 1}] * index + [region]
+    return error(scene(initial={"regions": regions}))
+
+
+@pytest.mark.parametrize("region, path, text", [
+    ({"shape": "box", "lower": [0, 0], "T": 1}, "upper", "required for shape 'box'"),
+    ({"shape": "box", "lower": [0, 0], "upper": [1, 0], "T": 1}, "upper", "lower = [0.0, 0.0]"),
+    ({"shape": "circle", "center": [0, 0], "T": 1}, "radius", "required for shape 'circle'"),
+    ({"shape": "circle", "center": [0, 0], "radius": 0, "T": 1}, "radius", "must be > 0"),
+    ({"shape": "half-plane", "point": [0, 0], "normal": [0, 0], "T": 1}, "normal", "must be nonzero"),
+    ({"shape": "half-plane", "point": [0, 0], "T": 1}, "normal", "required for shape 'half-plane'"),
+    ({"shape": "sinusoid", "a": 0.6, "b": 0.2, "k": -3.14, "T": 1}, "side", "required for shape 'sinusoid'"),
+    ({"shape": "sinusoid", "a": 0.6, "b": 0.2, "k": 1, "side": "left", "T": 1}, "side", "'below', 'above'"),
+    ({"shape": "box", "lower": [0, 0], "upper": [1, 1], "radius": 1, "T": 1}, "radius",
+     "used only by shape 'circle'; remove it or set initial.regions[2].shape = 'circle'"),
+    ({"shape": "box", "lower": [0, 0], "upper": [1, 1]}, "T", "required"),
+    ({"shape": "box", "lower": [0, 0], "upper": [1, 1], "T": 1, "kappa": -1}, "kappa", "must be >= 0"),
+    ({"shape": "box", "lower": [0, 0], "upper": [1, 1], "T": 1, "rho0": 0}, "rho0", "must be > 0"),
+])
+def test_region_errors_use_indexed_paths(region, path, text):
+    e = region_error(region, index=2)
+    assert e.path == f"initial.regions[2].{path}" and text in e.message
+
+
+def test_regions_validated_structure():
+    regions = [
+        {"shape": "box", "lower": [0, 0], "upper": [1, 0.5], "T": 70, "kappa": 5},
+        {"shape": "sinusoid", "a": 0.6, "b": 0.2, "k": -3.141592653589793, "side": "below", "T": 80},
+    ]
+    out = validate(scene(initial={"regions": regions}))["initial"]["regions"]
+    assert out[0] == {"shape": "box", "lower": [0.0, 0.0], "upper": [1.0, 0.5], "T": 70.0,
+                      "rho0": None, "mu": None, "cp": None, "kappa": 5.0}
+    assert out[1]["phase"] == 0.0 and out[1]["side"] == "below" and "radius" not in out[1]
+
+
+def test_bodies():
+    out = validate(scene(bodies=[{"center": [0.5, 0.5], "radius": 0.1, "T": 80}]))["bodies"]
+    assert out == [{"shape": "circle", "center": [0.5, 0.5], "radius": 0.1, "T": 80.0, "kappa": 50.0}]
+    e = error(scene(bodies=[{"center": [0.5, 0.5], "radius": 0.1, "T": 80}, {"center": [0, 0], "T": 1}]))
+    assert e.path == "bodies[1].radius" and "required for shape 'circle'" in e.message
+    e = error(scene(bodies=[{"center": [0.5, 0.5], "radius": 0.1}]))
+    assert e.path == "bodies[0].T"
+    e = error(scene(bodies=[{"shape": "square", "T": 1}]))
+    assert e.path == "bodies[0].shape"
+
+
+def test_density_band_order():
+    e = error(scene(checks={"density_band": [2, 1]}))
+    assert e.path == "checks.density_band" and "lower bound must be < upper bound" in e.message
+
+
+def test_not_a_table():
+    assert error([1, 2]).path == ""
+
+
+# ------------------------------------------------------------------ defaults
+
+def test_defaults_filled_and_numbers_are_floats():
+    s = validate(MINIMAL)
+    assert s["description"] == ""
+    assert s["domain"]["size"] == [1.0, 1.0] and all(type(v) is float for v in s["domain"]["size"])
+    assert s["particles"] == {"dx": 0.02, "h_over_dx": 1.3, "kernel": "cubic"}
+    assert s["material"] == {"rho0": 1000.0, "mu": 0.001, "cp": 4181.0, "kappa": 50.0}
+    assert s["initial"] == {"T": 60.0, "regions": []}
+    assert s["walls"]["layers"] == 0 and type(s["walls"]["layers"]) is int
+    assert s["walls"]["left"] == {"type": "adiabatic", "kappa": 50.0}
+    assert s["bodies"] == []
+    assert s["eos"] == {"law": "morris", "c0": 1.0, "p_background": 0.0} and type(s["eos"]["c0"]) is float
+    assert s["physics"] == {"motion": True, "conduction": True, "gravity": [0.0, 0.0]}
+    assert s["time"] == {"end": 10.0, "output_interval": 1.0, "dt": 0.0, "viscous": 0.125, "cfl": 0.25,
+                         "force": 0.25, "conduction": 0.25, "max_steps": 0}
+    assert s["checks"] == {"density_band": [0.5, 2.0]}
+    assert list(s) == ["name", "description", "domain", "particles", "material", "initial", "walls",
+                       "bodies", "eos", "physics", "time", "checks"]
+
+
+def test_validate_does_not_mutate_and_is_idempotent():
+    raw = scene(initial={"regions": [{"shape": "circle", "center": [0, 0], "radius": 1, "T": 1}]})
+    before = copy.deepcopy(raw)
+    s = validate(raw)
+    assert raw == before
+    assert validate(s) == s
+    s["physics"]["gravity"][1] = 5.0  # defaults are copies, not shared with the schema
+    assert validate(MINIMAL)["physics"]["gravity"] == [0.0, 0.0]
+
+
+def test_reference_lists_every_key():
+    rows = {row[0]: row for row in reference()}
+    assert rows["eos.gamma"][2] == "tait: 7.0, energy: required"
+    assert rows["particles.dx"][2] == "0.02" and rows["physics.motion"][2] == "true"
+    assert "initial.regions[].T" in rows and "walls.top.kappa" in rows
+
+
+# ------------------------------------------------------------------ overrides
+
+def test_overrides_parse_toml_values_and_bare_words():
+    raw = apply_overrides(MINIMAL, ["eos.law=energy", "eos.c0_sq=0.05", "eos.gamma=4",
+                                    "physics.gravity=[0, -0.001]", "physics.motion=false",
+                                    "description=two words", "walls.left.type=fixed", "walls.left.T=90"])
+    raw["eos"].pop("c0")
+    s = validate(raw)
+    assert s["eos"] == {"law": "energy", "gamma": 4.0, "c0_sq": 0.05}
+    assert s["physics"]["gravity"] == [0.0, -0.001] and s["physics"]["motion"] is False
+    assert s["description"] == "two words"
+    assert s["walls"]["left"]["T"] == 90.0
+    assert "walls" not in MINIMAL  # input untouched
+
+
+def test_override_region_index():
+    raw = scene(initial={"regions": [{"shape": "circle", "center": [0, 0], "radius": 1, "T": 1}]})
+    assert validate(apply_overrides(raw, ["initial.regions[0].T=70"]))["initial"]["regions"][0]["T"] == 70.0
+    with pytest.raises(SceneError) as info:
+        apply_overrides(raw, ["initial.regions[3].T=70"])
+    assert info.value.path == "initial.regions[3]"
+
+
+@pytest.mark.parametrize("item", ["nonsense", "=4", ""])
+def test_override_malformed(item):
+    with pytest.raises(SceneError) as info:
+        apply_overrides(MINIMAL, [item])
+    assert info.value.path == "--set" and "expected KEY=VALUE" in info.value.message
+
+
+def test_override_bad_key_and_non_table():
+    with pytest.raises(SceneError) as info:
+        apply_overrides(MINIMAL, ["eos..gamma=4"])
+    assert info.value.path == "--set"
+    with pytest.raises(SceneError) as info:
+        apply_overrides(MINIMAL, ["name.x=4"])
+    assert info.value.path == "name"
+
+
+def test_override_unknown_key_caught_by_validate():
+    with pytest.raises(SceneError) as info:
+        load_scene("heated-box", ["eos.gama=4"])
+    assert str(info.value) == "eos.gama: unknown key, did you mean eos.gamma?"
+    with pytest.raises(SceneError) as info:
+        load_scene("heated-box", ["material.kappa=-1"])
+    assert str(info.value) == "material.kappa: must be >= 0 (got -1.0)"
+
+
+# ------------------------------------------------------------------ files, TOML round trip, built-ins
+
+BUILTINS = [name for name, _ in list_builtin()]
+
+
+def test_builtin_list():
+    assert {"solid-conduction", "heated-box", "demo"} <= set(BUILTINS)
+    assert all(description for _, description in list_builtin())
+    assert builtin_path("demo").name == "demo.toml"
+    with pytest.raises(SceneError):
+        builtin_path("nope")
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_builtin_scene_validates_and_round_trips(name):
+    s = load_scene(name)
+    assert s["name"] == name and s["description"]
+    text = dumps(s)
+    assert validate(tomllib.loads(text)) == s
+    assert tomllib.loads(text)["name"] == name
+
+
+def test_builtin_scene_values():
+    solid = load_scene("solid-conduction")
+    assert solid["material"] == {"rho0": 1000.0, "mu": 0.0, "cp": 460.0, "kappa": 52.0}
+    assert solid["particles"]["dx"] * solid["particles"]["h_over_dx"] == pytest.approx(6.03e-3)
+    assert solid["physics"]["motion"] is False
+    box = load_scene("heated-box")
+    assert box["eos"] == {"law": "energy", "gamma": 4.0, "c0_sq": 0.05}
+    assert box["walls"]["left"]["T"] == 80.0 and box["walls"]["right"]["T"] == 40.0
+    assert box["physics"]["gravity"] == [0.0, -0.001]
+
+
+def test_round_trip_with_every_table_kind():
+    raw = scene(
+        description='quote " backslash \\ tab \t newline \n del \x7f é',
+        initial={"regions": [
+            {"shape": "box", "lower": [0, 0], "upper": [0.5, 0.5], "T": 70, "cp": 1000},
+            {"shape": "half-plane", "point": [0.1, 0], "normal": [-1, 0], "T": 80},
+            {"shape": "sinusoid", "a": 0.6, "b": 0.2, "k": -3.141592653589793, "side": "below", "T": 80},
+        ]},
+        bodies=[{"center": [0.3, 0.3], "radius": 0.1, "T": 80.0, "kappa": 1e-7}],
+        walls={"left": {"type": "fixed", "T": 80.1}},
+        time={"end": 1 / 3},
+    )
+    s = validate(raw)
+    assert validate(tomllib.loads(dumps(s))) == s
+
+
+def test_load_scene_missing_file_and_bad_toml(tmp_path):
+    with pytest.raises(SceneError) as info:
+        load_scene("foo")
+    assert info.value.path == "" and "scene 'foo': no such built-in scene or file" in str(info.value)
+    assert "heated-box" in str(info.value) and "python -m psph list" in str(info.value)
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = \n")
+    with pytest.raises(SceneError) as info:
+        load_scene(str(bad))
+    assert str(info.value).startswith(f"{bad}: invalid TOML: ")
+
+
+def test_load_scene_from_path_with_overrides(tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text(dumps(validate(MINIMAL)))
+    s = load_scene(str(path), ["eos.c0=3"])
+    assert s["eos"]["c0"] == 3.0 and s["name"] == "t"
