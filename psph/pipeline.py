@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from psph.particles import ALL_FIELDS, FLUID, PERSISTENT
-from psph.physics import boundaries, conduction, density, eos, integrate, momentum
+from psph.physics import boundaries, density, eos, integrate, momentum, rates
 from psph import timestep
 
 DERIVED = frozenset(ALL_FIELDS) - frozenset(PERSISTENT)
@@ -39,6 +39,7 @@ class State:
         self.limits = {}
         self.static_limits = {}
         self.failure = (0, -1)
+        self.c_max = 0.0          # largest sound speed on owned fluid, from the EOS stage
 
     def owned(self):
         return slice(self.i0, self.i1)
@@ -95,7 +96,7 @@ class EquationOfState(Stage):
 
     def run(self, s):
         P = s.P
-        eos.pressure(s.i0, s.i1, s.law, s.par, P["kind"], P["rho"], P["rho0"], P["T"], P["p"])
+        s.c_max = eos.pressure(s.i0, s.i1, s.law, s.par, P["kind"], P["rho"], P["rho0"], P["T"], P["p"])
 
 
 class WallBoundary(Stage):
@@ -110,30 +111,23 @@ class WallBoundary(Stage):
                                  P["wall_vx"], P["wall_vy"])
 
 
-class Momentum(Stage):
-    name = "momentum"
-    halo_reads = ("p", "n", "vx", "vy", "wall_vx", "wall_vy")
-    writes = ("ax", "ay")
+class Rates(Stage):
+    """Momentum and/or conduction in one neighbour walk (psph.physics.rates)."""
+    halo_reads_momentum = ("p", "n", "vx", "vy", "wall_vx", "wall_vy")
+    halo_reads_conduction = ("T", "n")
 
-    def __init__(self, viscous: bool):
-        self.viscous = viscous
-
-    def run(self, s):
-        P = s.P
-        momentum.momentum_rate(s.i0, s.i1, s.nb, s.kp, s.gravity, self.viscous, P["kind"], P["x"], P["y"],
-                               P["vx"], P["vy"], P["wall_vx"], P["wall_vy"], P["m"], P["n"], P["p"],
-                               P["mu"], P["ax"], P["ay"])
-
-
-class Conduction(Stage):
-    name = "conduction"
-    halo_reads = ("T", "n")
-    writes = ("dUdt",)
+    def __init__(self, motion: bool, heat: bool, viscous: bool):
+        self.motion, self.heat, self.viscous = motion, heat, viscous
+        self.name = "+".join(n for n, on in (("momentum", motion), ("conduction", heat)) if on)
+        self.halo_reads = tuple(dict.fromkeys((self.halo_reads_momentum if motion else ()) +
+                                              (self.halo_reads_conduction if heat else ())))
+        self.writes = (("ax", "ay") if motion else ()) + (("dUdt",) if heat else ())
 
     def run(self, s):
         P = s.P
-        conduction.conduction_rate(s.i0, s.i1, s.nb, s.kp, P["kind"], P["x"], P["y"], P["m"], P["n"],
-                                   P["T"], P["kappa"], P["dUdt"])
+        rates.interaction_rates(s.i0, s.i1, s.nb, s.kp, self.motion, self.heat, s.gravity, self.viscous,
+                                P["kind"], P["x"], P["y"], P["vx"], P["vy"], P["wall_vx"], P["wall_vy"],
+                                P["m"], P["n"], P["p"], P["mu"], P["T"], P["kappa"], P["ax"], P["ay"], P["dUdt"])
 
 
 class Kick(Stage):
@@ -169,7 +163,8 @@ class TimeStep(Stage):
     """
     name = "timestep"
 
-    def __init__(self, scene, motion: bool, heat: bool, viscous: bool):
+    def __init__(self, scene, motion: bool, heat: bool, viscous: bool, nu_max: float):
+        self.nu_max = nu_max  # material constants: the viscous limit never changes
         tm = scene["time"]
         self.const = {k: float(tm[k]) for k in timestep.LIMITS}
         self.motion, self.heat, self.viscous = motion, heat, viscous
@@ -182,11 +177,8 @@ class TimeStep(Stage):
         lim = dict.fromkeys(timestep.LIMITS, math.inf)
         if self.motion:
             if self.viscous:
-                fluid = P["kind"][i0:i1] == FLUID
-                nu = (P["mu"][i0:i1][fluid] / P["rho0"][i0:i1][fluid]).max(initial=0.0)
-                lim["viscous"] = timestep.viscous_limit(self.const["viscous"], h, nu)
-            c = eos.max_sound_speed(i0, i1, s.law, s.par, P["kind"], P["rho"], P["rho0"], P["T"])
-            lim["cfl"] = timestep.cfl_limit(self.const["cfl"], h, c)
+                lim["viscous"] = timestep.viscous_limit(self.const["viscous"], h, self.nu_max)
+            lim["cfl"] = timestep.cfl_limit(self.const["cfl"], h, s.c_max)
             a = momentum.max_acceleration(i0, i1, P["kind"], P["ax"], P["ay"])
             lim["force"] = timestep.force_limit(self.const["force"], h, a)
         if self.heat:
@@ -258,20 +250,22 @@ def scene_physics(scene, layout):
 def build_pipeline(scene, layout, domain) -> Pipeline:
     ph = scene_physics(scene, layout)
     motion, heat = ph["motion"], ph["heat"]
-    rates = []
+    rate_stages = []
     if motion:
-        rates += [EquationOfState()]
+        rate_stages += [EquationOfState()]
         if ph["boundaries"]:
-            rates += [WallBoundary()]
-        rates += [Momentum(ph["viscous"])]
-    if heat:
-        rates += [Conduction()]
-    tstep = TimeStep(scene, motion, heat, ph["viscous"])
+            rate_stages += [WallBoundary()]
+    if motion or heat:
+        rate_stages += [Rates(motion, heat, ph["viscous"])]
+    P = layout.particles
+    fluid = P["kind"] == FLUID
+    nu_max = float((P["mu"][fluid] / P["rho0"][fluid]).max(initial=0.0))
+    tstep = TimeStep(scene, motion, heat, ph["viscous"], nu_max)
     temperature = [Temperature()] if ph["temperature"] else []
-    setup = [Neighbours(), Density()] + temperature + rates + [tstep]
+    setup = [Neighbours(), Density()] + temperature + rate_stages + [tstep]
     kick = Kick(motion, heat)
     if motion:
-        step = [kick, Drift(), Neighbours(), Density()] + (temperature if heat else []) + rates + [kick, tstep]
+        step = [kick, Drift(), Neighbours(), Density()] + (temperature if heat else []) + rate_stages + [kick, tstep]
     else:
-        step = [kick] + temperature + rates + [kick, tstep]
+        step = [kick] + temperature + rate_stages + [kick, tstep]
     return Pipeline(setup, step, domain)

@@ -30,25 +30,26 @@ def law_parameters(eos: dict) -> tuple:
 
 
 @njit(cache=True)
-def pressure_of(law, par, rho, rho0, T):
+def state_of(law, par, rho, rho0, T):
+    """(p, c): pressure and sound speed c = sqrt(dp/drho), sharing the one power evaluation."""
     c0_sq, gamma, p_b, _ = par
     if law == MORRIS:
-        return c0_sq * (rho - rho0) + p_b
+        return c0_sq * (rho - rho0) + p_b, math.sqrt(c0_sq)
+    ratio_pow = (rho / rho0) ** gamma
     if law == TAIT:
-        return rho0 * c0_sq / gamma * ((rho / rho0) ** gamma - 1.0) + p_b
-    return c0_sq * T * (rho / rho0) ** gamma
+        return rho0 * c0_sq / gamma * (ratio_pow - 1.0) + p_b, math.sqrt(c0_sq * ratio_pow * rho0 / rho)
+    p = c0_sq * T * ratio_pow
+    return p, math.sqrt(gamma * abs(p) / rho)
+
+
+@njit(cache=True)
+def pressure_of(law, par, rho, rho0, T):
+    return state_of(law, par, rho, rho0, T)[0]
 
 
 @njit(cache=True)
 def sound_speed_of(law, par, rho, rho0, T):
-    """c = sqrt(dp/drho)."""
-    c0_sq, gamma, _, _ = par
-    if law == MORRIS:
-        return math.sqrt(c0_sq)
-    if law == TAIT:
-        return math.sqrt(c0_sq * (rho / rho0) ** (gamma - 1.0))
-    dpdrho = c0_sq * abs(T) * gamma / rho0 * (rho / rho0) ** (gamma - 1.0)
-    return math.sqrt(dpdrho)
+    return state_of(law, par, rho, rho0, T)[1]
 
 
 @njit(cache=True)
@@ -67,10 +68,15 @@ def density_of(law, par, p, rho0, T):
 
 @njit(cache=True)
 def pressure(i0, i1, law, par, kind, rho, rho0, T, p):
-    """p on owned fluid particles; boundary pressure comes from psph.physics.boundaries."""
+    """p on owned fluid particles; returns their largest sound speed (for the CFL limit).
+    Boundary pressure comes from psph.physics.boundaries."""
+    c_max = 0.0
     for i in range(i0, i1):
         if kind[i] == 0:
-            p[i] = pressure_of(law, par, rho[i], rho0[i], T[i])
+            p[i], c = state_of(law, par, rho[i], rho0[i], T[i])
+            if c > c_max:
+                c_max = c
+    return c_max
 
 
 @njit(cache=True)
@@ -79,17 +85,6 @@ def temperature_from_energy(i0, i1, kind, U, cp, T):
     for i in range(i0, i1):
         if kind[i] == 0:
             T[i] = U[i] / cp[i]
-
-
-@njit(cache=True)
-def max_sound_speed(i0, i1, law, par, kind, rho, rho0, T):
-    c = 0.0
-    for i in range(i0, i1):
-        if kind[i] == 0:
-            ci = sound_speed_of(law, par, rho[i], rho0[i], T[i])
-            if ci > c:
-                c = ci
-    return c
 
 
 def reference_sound_speed(law: int, par: tuple, rho0: float, T: float) -> float:
