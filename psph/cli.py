@@ -5,8 +5,11 @@ import sys
 
 from psph.errors import BlowUp, PsphError
 
-COMMANDS = ("case", "list", "check", "plot", "bench")
+COMMANDS = ("case", "list", "check", "plot", "bench", "study")
 EXIT_INPUT, EXIT_BLOWUP, EXIT_CRASH = 2, 3, 1
+# Largest eq. (4) constant measured stable (tests/stability): leapfrog with motion off is
+# forward Euler in U, stable up to ~0.353 for the cubic kernel at h/dx = 1.3 (the paper: 0.5).
+CONDUCTION_STABLE = 0.35
 
 
 def _add_scene_args(p):
@@ -36,6 +39,15 @@ def parser():
     p.add_argument("--particles", type=int, default=40000)
     p.add_argument("--steps", type=int, default=50)
     p.add_argument("--json", help="write the results as JSON here")
+    p = sub.add_parser("study", help="convergence/cost study of a scene over dx x kernel x dt-safety")
+    _add_scene_args(p)
+    p.add_argument("--dx", help="particle spacings, comma-separated (default: the scene's)")
+    p.add_argument("--kernel", help="kernels, comma-separated: cubic,wendland (default: the scene's)")
+    p.add_argument("--dt-safety", help="time-step safety constants, comma-separated: time.conduction with "
+                   "motion off, time.cfl and time.force with motion (default: the scene's)")
+    p.add_argument("--end-time", type=float,
+                   help="simulated end time in s (default: time.end, cut to the reference's limit)")
+    p.add_argument("--out", help="output directory (default out/study-<scene name>)")
     return ap
 
 
@@ -113,6 +125,10 @@ def cmd_check(args, comm):
         for k, v in sim.state.limits.items():
             mark = "  <- binds" if k == name else ""
             print(f"  {k:<11} {v:.6g} s{mark}" if v != float("inf") else f"  {k:<11} (not applicable)")
+        if sim.physics["heat"] and scene["time"]["conduction"] > CONDUCTION_STABLE:
+            print(f"  warning: time.conduction = {scene['time']['conduction']:g} is above "
+                  f"{CONDUCTION_STABLE:g}, where the conduction step was measured to become unstable; "
+                  "the run will stop with a blow-up message if it does")
         steps = scene["time"]["end"] / value
         print(f"  dt = {value:.6g} s ({name}); about {steps:.0f} steps to t = {scene['time']['end']:g} s")
     return 0
@@ -161,4 +177,10 @@ def cmd_bench(args, comm):
     return run_bench(args, comm)
 
 
-COMMAND_FUNCS = {"case": cmd_case, "list": cmd_list, "check": cmd_check, "plot": cmd_plot, "bench": cmd_bench}
+def cmd_study(args, comm):
+    from psph.studies.study import run_study
+    return run_study(args, comm)
+
+
+COMMAND_FUNCS = {"case": cmd_case, "list": cmd_list, "check": cmd_check, "plot": cmd_plot, "bench": cmd_bench,
+                 "study": cmd_study}

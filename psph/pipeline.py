@@ -163,8 +163,10 @@ class TimeStep(Stage):
     """
     name = "timestep"
 
-    def __init__(self, scene, motion: bool, heat: bool, viscous: bool, nu_max: float):
+    def __init__(self, scene, motion: bool, heat: bool, viscous: bool, nu_max: float, T_range: tuple):
         self.nu_max = nu_max  # material constants: the viscous limit never changes
+        width = max(T_range[1] - T_range[0], 1.0)
+        self.T_band = (T_range[0] - width, T_range[1] + width)
         tm = scene["time"]
         self.const = {k: float(tm[k]) for k in timestep.LIMITS}
         self.motion, self.heat, self.viscous = motion, heat, viscous
@@ -191,7 +193,8 @@ class TimeStep(Stage):
         if self.motion or not s.limits:
             s.static_limits = self.local_limits(s)
         cause, pid = integrate.check_state(s.i0, s.i1, P["kind"], P["id"], P["x"], P["y"], P["vx"], P["vy"],
-                                           P["U"], P["rho"], P["rho0"], s.layout.box, self.band, self.motion)
+                                           P["U"], P["T"], P["rho"], P["rho0"], s.layout.box, self.band,
+                                           self.motion, self.T_band)
         code = -(float(cause) * 2.0**40 + float(max(pid, 0))) if cause else 0.0
         values = [s.static_limits[k] for k in timestep.LIMITS] + [code]
         reduced = s.domain.comm.min_array(values)
@@ -260,7 +263,8 @@ def build_pipeline(scene, layout, domain) -> Pipeline:
     P = layout.particles
     fluid = P["kind"] == FLUID
     nu_max = float((P["mu"][fluid] / P["rho0"][fluid]).max(initial=0.0))
-    tstep = TimeStep(scene, motion, heat, ph["viscous"], nu_max)
+    T_range = (float(P["T"].min()), float(P["T"].max()))
+    tstep = TimeStep(scene, motion, heat, ph["viscous"], nu_max, T_range)
     temperature = [Temperature()] if ph["temperature"] else []
     setup = [Neighbours(), Density()] + temperature + rate_stages + [tstep]
     kick = Kick(motion, heat)

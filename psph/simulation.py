@@ -108,6 +108,10 @@ class Simulation:
 
         def output():
             nonlocal outputs
+            if self.physics["heat"]:
+                # the step's temperature stage ran before the last half kick: report T = U/cp of now
+                P = s.P
+                eos.temperature_from_energy(s.i0, s.i1, P["kind"], P["U"], P["cp"], P["T"])
             row = self.diagnostics()
             if writer is not None:
                 writer.write(outputs, s.t, s.step, self.snapshot_fields())
@@ -128,7 +132,7 @@ class Simulation:
                     s.t = t_target if abs(t_target - (s.t + s.dt)) < 1e-12 * max(1.0, t_target) else s.t + s.dt
                     if s.failure[0]:
                         cause, pid = s.failure
-                        raise BlowUp(self._blowup_message(cause, pid, outputs))
+                        raise BlowUp(self._blowup_message(cause, pid, outputs), s.step, s.t, CAUSES.get(cause, "unknown cause"))
                     if max_steps and s.step - steps0 >= max_steps:
                         break
                     if bar:

@@ -8,6 +8,8 @@ CAUSES = {
     2: "non-finite internal energy",
     3: "particle left the domain",
     4: "density outside the allowed band (checks.density_band)",
+    5: "temperature far outside the range of the initial and boundary temperatures "
+       "(heat has no source here, so this is an unstable step: lower time.conduction)",
 }
 
 
@@ -35,10 +37,15 @@ def drift(i0, i1, kind, dt, x, y, vx, vy):
 
 
 @njit(cache=True)
-def check_state(i0, i1, kind, ids, x, y, vx, vy, U, rho, rho0, box, band, check_density):
-    """Return (cause, particle id) of the first bad owned fluid particle, (0, -1) if none."""
+def check_state(i0, i1, kind, ids, x, y, vx, vy, U, T, rho, rho0, box, band, check_density, T_band):
+    """Return (cause, particle id) of the first bad owned fluid particle, (0, -1) if none.
+
+    T_band is the range of the initial and boundary temperatures widened by its own width:
+    conduction obeys a maximum principle, so leaving it can only mean an unstable step.
+    """
     x0, y0, x1, y1 = box
     lo, hi = band
+    T_lo, T_hi = T_band
     for i in range(i0, i1):
         if kind[i] != 0:
             continue
@@ -46,6 +53,8 @@ def check_state(i0, i1, kind, ids, x, y, vx, vy, U, rho, rho0, box, band, check_
             return 1, ids[i]
         if not np.isfinite(U[i]):
             return 2, ids[i]
+        if not (T[i] >= T_lo and T[i] <= T_hi):
+            return 5, ids[i]
         if x[i] < x0 or x[i] > x1 or y[i] < y0 or y[i] > y1:
             return 3, ids[i]
         if check_density:

@@ -1,0 +1,280 @@
+"""Analytic and published references for convergence studies.
+
+Pure functions of (x, y, t) plus, for each, a `detect(scene, layout)` that decides whether a
+scene is that problem and returns a Comparison (how to score a finished run against it) or None:
+
+  erf-half-planes    motion off, one half-plane region on a uniform background, uniform material,
+                     no fixed walls, no bodies: the step between two half-spaces,
+                     T = Tm + (dT/2) erf(s / (2 sqrt(alpha t))), s = signed distance into the region.
+  plate-fixed-walls  motion off, all four walls fixed at one T, uniform initial T, uniform material:
+                     the Fourier double series of a plate cooled (or heated) from its edges.
+  poiseuille         hook: transient plane Poiseuille flow (Morris, Fox & Zhu 1997, eq. 21); no scene yet.
+  de-vahl-davis      hook: the differentially heated square cavity benchmark table (de Vahl Davis 1983);
+                     no cavity scene yet.
+
+REFERENCES maps each name to its Reference; find_reference(scene, layout) returns the first
+(name, Comparison) that applies, or None (then a study reports cost only).
+Errors are measured on material particles at least MARGIN_H smoothing lengths from every wall
+(kernel truncation and the wall model are a different error from the one being converged).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+MARGIN_H = 3.0             # measure errors this many h away from the walls
+WALL_INFLUENCE = 1e-4      # erf case: allowed wall effect on the measured region, as a fraction of |dT|
+AXIS_TOL = 1e-12
+
+
+# --------------------------------------------------------------------------- special functions
+_erf = np.frompyfunc(math.erf, 1, 1)
+
+
+def erf(z):
+    return np.asarray(_erf(np.asarray(z, dtype=np.float64)), dtype=np.float64)
+
+
+def erfc_inverse(value: float) -> float:
+    """z with erfc(z) = value, for 0 < value < 1 (bisection: monotone and plenty fast)."""
+    lo, hi = 0.0, 40.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if math.erfc(mid) > value:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+# --------------------------------------------------------------------------- analytic solutions
+def erf_half_planes(x, y, t, point, normal, T_region, T_background, alpha):
+    """Two half-spaces in contact at t = 0: T_region where (r - point).n > 0, T_background elsewhere.
+    T = Tm + (dT/2) erf(s / (2 sqrt(alpha t))), Tm = (T_region + T_background)/2,
+    dT = T_region - T_background, s = (r - point).n / |n|. (Carslaw & Jaeger, sec. 2.4.)"""
+    nx, ny = normal
+    norm = math.hypot(nx, ny)
+    s = ((np.asarray(x) - point[0]) * nx + (np.asarray(y) - point[1]) * ny) / norm
+    Tm, dT = 0.5 * (T_region + T_background), T_region - T_background
+    if t <= 0:
+        return np.where(s > 0, T_region, T_background).astype(np.float64)
+    return Tm + 0.5 * dT * erf(s / (2.0 * math.sqrt(alpha * t)))
+
+
+def _sine_series(x, length, t, alpha, rel_tol=1e-14, max_terms=20001):
+    """1D unit initial value on [0, L], zero at both ends: sum_{m odd} 4/(m pi) sin(m pi x/L) e^{-alpha (m pi/L)^2 t}.
+    Terms stop when their decay factor falls below rel_tol (capped at max_terms odd modes)."""
+    x = np.asarray(x, dtype=np.float64)
+    if t > 0:
+        # e^{-alpha (m pi / L)^2 t} < rel_tol  <=>  m > L/pi sqrt(ln(1/rel_tol) / (alpha t))
+        m_max = length / math.pi * math.sqrt(math.log(1.0 / rel_tol) / (alpha * t))
+        n_terms = min(max_terms, int(m_max) // 2 + 2)
+    else:
+        n_terms = max_terms
+    total = np.zeros_like(x)
+    for k in range(n_terms):
+        m = 2 * k + 1
+        km = m * math.pi / length
+        total += 4.0 / (m * math.pi) * np.sin(km * x) * math.exp(-alpha * km * km * t)
+    return total
+
+
+def plate_series(x, y, t, a, b, T_initial, T_wall, alpha):
+    """Plate [0, a] x [0, b] at T_initial, all edges held at T_wall from t = 0:
+    T = T_wall + (T_initial - T_wall) sum_{m,n odd} 16/(pi^2 m n) sin(m pi x/a) sin(n pi y/b)
+        e^{-alpha pi^2 (m^2/a^2 + n^2/b^2) t},
+    evaluated as the product of the two 1D sine series the double series factors into."""
+    return T_wall + (T_initial - T_wall) * _sine_series(x, a, t, alpha) * _sine_series(y, b, t, alpha)
+
+
+def poiseuille_transient(y, t, height, body_force, nu, terms=200):
+    """Plane Poiseuille flow between no-slip plates y = 0 and y = L, started from rest by a body
+    force F along x (Morris, Fox & Zhu 1997, eq. 21, written with the sign that makes u > 0 for F > 0):
+    u = F/(2 nu) y (L - y) - sum_n 4 F L^2/(nu pi^3 (2n+1)^3) sin((2n+1) pi y/L) e^{-(2n+1)^2 pi^2 nu t/L^2}."""
+    y = np.asarray(y, dtype=np.float64)
+    L = height
+    u = body_force / (2.0 * nu) * y * (L - y)
+    for n in range(terms):
+        k = 2 * n + 1
+        u -= (4.0 * body_force * L * L / (nu * math.pi**3 * k**3) * np.sin(k * math.pi * y / L)
+              * math.exp(-(k * k) * math.pi**2 * nu * t / (L * L)))
+    return u
+
+
+# de Vahl Davis (1983), "Natural convection of air in a square cavity: a bench mark numerical
+# solution", Int. J. Numer. Meth. Fluids 3, 249-264, Table IV (benchmark values, Pr = 0.71).
+# Velocities in units of alpha / L; Nu is the average Nusselt number on the hot wall.
+DE_VAHL_DAVIS_1983 = {
+    "source": "G. de Vahl Davis, Int. J. Numer. Meth. Fluids 3 (1983) 249-264, Table IV",
+    "Pr": 0.71,
+    "columns": ("Ra", "Nu_mean", "u_max_vertical_midline", "v_max_horizontal_midline"),
+    "rows": (
+        (1e3, 1.118, 3.649, 3.697),
+        (1e4, 2.243, 16.178, 19.617),
+        (1e5, 4.519, 34.73, 68.59),
+        (1e6, 8.800, 64.63, 219.36),
+    ),
+}
+
+
+def de_vahl_davis(Ra: float) -> dict:
+    """The benchmark row at Rayleigh number Ra (one of 1e3, 1e4, 1e5, 1e6)."""
+    for row in DE_VAHL_DAVIS_1983["rows"]:
+        if math.isclose(row[0], Ra, rel_tol=1e-9):
+            return dict(zip(DE_VAHL_DAVIS_1983["columns"], row))
+    known = ", ".join(f"{r[0]:g}" for r in DE_VAHL_DAVIS_1983["rows"])
+    raise KeyError(f"de Vahl Davis (1983) tabulates Ra = {known} only (got {Ra:g})")
+
+
+def cavity_relative_errors(Ra: float, Nu_mean: float, u_max: float, v_max: float) -> dict:
+    """Relative errors of measured cavity values (velocities already in units of alpha/L)."""
+    ref = de_vahl_davis(Ra)
+    got = dict(Nu_mean=Nu_mean, u_max_vertical_midline=u_max, v_max_horizontal_midline=v_max)
+    return {k: abs(v - ref[k]) / abs(ref[k]) for k, v in got.items()}
+
+
+# --------------------------------------------------------------------------- scoring a run
+@dataclass
+class Comparison:
+    """How to score one run of a scene: exact(x, y, t) and the mask of particles measured."""
+    exact: Callable
+    description: str
+    margin: float                       # distance from the walls below which particles are not measured
+    extent: tuple                       # (Lx, Ly) of the material region
+    max_end_time: float = math.inf      # beyond it the reference no longer describes the scene
+    params: dict = field(default_factory=dict)
+
+    def measured(self, x, y):
+        Lx, Ly = self.extent
+        m = self.margin
+        return (x >= m) & (x <= Lx - m) & (y >= m) & (y <= Ly - m)
+
+    def errors(self, x, y, T, t) -> dict:
+        """max |T - T_exact| and the RMS ('L2') error over the measured material particles."""
+        x, y, T = (np.asarray(a, dtype=np.float64) for a in (x, y, T))
+        sel = self.measured(x, y)
+        if not np.any(sel):
+            return dict(err_max=math.nan, err_l2=math.nan, n_measured=0)
+        diff = T[sel] - self.exact(x[sel], y[sel], t)
+        return dict(err_max=float(np.abs(diff).max()), err_l2=float(np.sqrt(np.mean(diff * diff))),
+                    n_measured=int(sel.sum()))
+
+
+@dataclass
+class Reference:
+    name: str
+    description: str
+    detect: Callable                    # (scene, layout) -> Comparison | None
+
+
+def _material_particles(layout):
+    P = layout.particles
+    return P["kind"] == 0
+
+
+def _uniform_material(scene, layout):
+    """(alpha, True) if every material particle has the same rho0, cp, kappa; else (nan, False)."""
+    P = layout.particles
+    mat = _material_particles(layout)
+    if not np.any(mat):
+        return math.nan, False
+    values = {k: P[k][mat] for k in ("rho0", "cp", "kappa")}
+    if any(np.ptp(v) != 0.0 for v in values.values()):
+        return math.nan, False
+    kappa, rho0, cp = values["kappa"][0], values["rho0"][0], values["cp"][0]
+    return kappa / (rho0 * cp), kappa > 0
+
+
+def _conduction_only(scene):
+    ph = scene["physics"]
+    return (not ph["motion"]) and ph["conduction"] and not scene.get("bodies")
+
+
+def _detect_erf(scene, layout):
+    regions = scene["initial"].get("regions", [])
+    if not _conduction_only(scene) or len(regions) != 1 or regions[0]["shape"] != "half-plane":
+        return None
+    if any(scene["walls"][s]["type"] == "fixed" for s in ("left", "right", "bottom", "top")):
+        return None
+    alpha, ok = _uniform_material(scene, layout)
+    if not ok:
+        return None
+    region = regions[0]
+    nx, ny = region["normal"]
+    norm = math.hypot(nx, ny)
+    n = (nx / norm, ny / norm)
+    axis = 0 if abs(n[1]) <= AXIS_TOL else 1 if abs(n[0]) <= AXIS_TOL else None
+    if axis is None:
+        return None     # an oblique interface meets the walls: the 1D solution does not hold there
+    T_region, T_background = float(region["T"]), float(scene["initial"]["T"])
+    # The lattice fixes where the initial step really is: halfway between the last particle
+    # column on one side and the first on the other (a cell edge), not exactly at region.point.
+    P = layout.particles
+    mat = _material_particles(layout)
+    coord = (P["x"], P["y"])[axis][mat]
+    inside = (coord - region["point"][axis]) * n[axis] > 0
+    if inside.all() or not inside.any():
+        return None
+    s = (coord - region["point"][axis]) * n[axis]
+    edge_offset = 0.5 * (s[inside].min() + s[~inside].max())
+    interface = region["point"][axis] + edge_offset * n[axis]
+    point = (interface, 0.0) if axis == 0 else (0.0, interface)
+    margin = MARGIN_H * layout.h
+    # Wall effect: the image of the step in the nearer wall across the interface; at the closest
+    # measured point it is (|dT|/2) erfc(d / (2 sqrt(alpha t))), d = interface-wall distance + margin.
+    length = layout.extent[axis]
+    d = min(interface, length - interface) + margin
+    z = erfc_inverse(2.0 * WALL_INFLUENCE)
+    max_end = (d / (2.0 * z)) ** 2 / alpha
+
+    def exact(x, y, t):
+        return erf_half_planes(x, y, t, point, n, T_region, T_background, alpha)
+
+    return Comparison(exact, f"erf step: {T_region:g} | {T_background:g} C at {'xy'[axis]} = {interface:.6g} m, "
+                      f"alpha = {alpha:.4g} m^2/s", margin, layout.extent, max_end,
+                      dict(point=point, normal=n, T_region=T_region, T_background=T_background, alpha=alpha))
+
+
+def _detect_plate(scene, layout):
+    if not _conduction_only(scene) or scene["initial"].get("regions"):
+        return None
+    walls = [scene["walls"][s] for s in ("left", "right", "bottom", "top")]
+    if any(w["type"] != "fixed" for w in walls) or len({float(w["T"]) for w in walls}) != 1:
+        return None
+    alpha, ok = _uniform_material(scene, layout)
+    if not ok:
+        return None
+    T_wall, T_initial = float(walls[0]["T"]), float(scene["initial"]["T"])
+    a, b = layout.extent
+
+    def exact(x, y, t):
+        return plate_series(x, y, t, a, b, T_initial, T_wall, alpha)
+
+    return Comparison(exact, f"plate {a:.4g} x {b:.4g} m, {T_initial:g} C, edges {T_wall:g} C (Fourier series), "
+                      f"alpha = {alpha:.4g} m^2/s", MARGIN_H * layout.h, layout.extent, math.inf,
+                      dict(a=a, b=b, T_initial=T_initial, T_wall=T_wall, alpha=alpha))
+
+
+def _no_scene_yet(scene, layout):
+    return None
+
+
+REFERENCES = {
+    "erf-half-planes": Reference("erf-half-planes", "two half-planes in contact (erf)", _detect_erf),
+    "plate-fixed-walls": Reference("plate-fixed-walls", "plate with all edges fixed (Fourier series)", _detect_plate),
+    # hooks: the functions exist, the scenes (and their detection) do not yet
+    "poiseuille": Reference("poiseuille", "transient plane Poiseuille flow (Morris et al. 1997)", _no_scene_yet),
+    "de-vahl-davis": Reference("de-vahl-davis", "heated square cavity, Pr = 0.71 (de Vahl Davis 1983)", _no_scene_yet),
+}
+
+
+def find_reference(scene, layout):
+    """(name, Comparison) of the first reference that describes the scene, or None."""
+    for name, ref in REFERENCES.items():
+        comparison = ref.detect(scene, layout)
+        if comparison is not None:
+            return name, comparison
+    return None

@@ -1,0 +1,52 @@
+"""Stability case 4: the paper's heated box (built-in heated-box) at dx = 0.05 m
+(20 x 20 = 400 fluid + 276 wall particles) for 20 000 steps (~900 s of the 500 s scene).
+
+Measured: max |rho/rho0 - 1| = 0.14 (rising slowly with the temperature spread, 0.05 at
+100 s); T stays inside the wall range [40, 80]; no particle crosses a wall.
+Bound 0.25 for the density: the energy EOS with gamma = 4 makes 75 C fluid balance 44 C
+fluid at (44/75)^(1/4) = 0.875 of its density, |drho| ~ 0.07 about the mean, plus
+particle-noise; 0.25 is half-way to the blow-up band's 0.5.
+"""
+import numpy as np
+import pytest
+
+from stability_helpers import FLOW_WITH_HEAT, assert_finite_snapshot, fluid_of
+
+pytestmark = pytest.mark.stability
+
+STEPS = 20000
+OVERRIDES = ["particles.dx=0.05", "time.end=1000.0", "time.output_interval=50.0", f"time.max_steps={STEPS}"]
+
+
+def test_heated_box_20000_steps_conserves_mass_and_stays_inside(run_scene):
+    run = run_scene("heated-box", OVERRIDES)
+    assert run.blowup is None, f"unexpected blow-up: {run.blowup}"
+    assert run.sim.steps_run == STEPS
+    run.assert_pipeline(FLOW_WITH_HEAT)
+    Lx, Ly = run.sim.layout.extent
+    dx = run.sim.layout.dx
+    snaps = run.snapshots()
+    assert len(snaps) >= 10
+    first, _ = snaps[0]
+    n_fluid = int(np.count_nonzero(fluid_of(first)))
+    assert n_fluid == 400
+    worst_density = 0.0
+    for fields, attrs in snaps:
+        assert_finite_snapshot(fields, attrs)
+        # same particles, same masses, bit for bit (snapshots are sorted by id)
+        assert np.array_equal(fields["id"], first["id"]) and np.array_equal(fields["kind"], first["kind"])
+        assert np.array_equal(fields["m"], first["m"])
+        f = fluid_of(fields)
+        x, y = fields["x"][f], fields["y"][f]
+        assert x.min() >= -0.5 * dx and x.max() <= Lx + 0.5 * dx, f"particle through a side wall, Step#{attrs['index']}"
+        assert y.min() >= -0.5 * dx and y.max() <= Ly + 0.5 * dx, f"particle through top/bottom, Step#{attrs['index']}"
+        assert fields["T"][f].min() >= 40.0 - 1e-9 and fields["T"][f].max() <= 80.0 + 1e-9
+        worst_density = max(worst_density, float(np.max(np.abs(fields["rho"][f] / 1000.0 - 1.0))))
+    assert worst_density < 0.25, f"max |rho/rho0 - 1| = {worst_density:.4f}"
+    mass = run.diagnostics()["total_mass"]
+    assert np.all(mass == mass[0])            # exactly, not approximately
+    assert run.fluid("m").size == n_fluid
+    # wall particles never move
+    walls = ~fluid_of(first)
+    last, _ = snaps[-1]
+    assert np.array_equal(last["x"][walls], first["x"][walls]) and np.array_equal(last["y"][walls], first["y"][walls])
