@@ -15,7 +15,8 @@ import time
 import numpy as np
 
 from psph.particles import ALL_FIELDS, FLUID, PERSISTENT
-from psph.physics import boundaries, density, eos, integrate, momentum, rates
+from psph.physics import boundaries, conduction, density, eos, integrate, momentum, rates
+from psph.sph.kernels import lattice_laplacian_ratio
 from psph import timestep
 
 DERIVED = frozenset(ALL_FIELDS) - frozenset(PERSISTENT)
@@ -40,6 +41,8 @@ class State:
         self.static_limits = {}
         self.failure = (0, -1)
         self.c_max = 0.0          # largest sound speed on owned fluid, from the EOS stage
+        kernel, h_over_dx = kernel_params[0], scene["particles"]["h_over_dx"]
+        self.conduction_scale = 1.0 / lattice_laplacian_ratio(kernel, h_over_dx, conduction.ETA2_OVER_H2)
 
     def owned(self):
         return slice(self.i0, self.i1)
@@ -125,7 +128,8 @@ class Rates(Stage):
 
     def run(self, s):
         P = s.P
-        rates.interaction_rates(s.i0, s.i1, s.nb, s.kp, self.motion, self.heat, s.gravity, self.viscous,
+        rates.interaction_rates(s.i0, s.i1, s.nb, s.kp, self.motion, self.heat, s.conduction_scale, s.gravity,
+                                self.viscous,
                                 P["kind"], P["x"], P["y"], P["vx"], P["vy"], P["wall_vx"], P["wall_vy"],
                                 P["m"], P["n"], P["p"], P["mu"], P["T"], P["kappa"], P["ax"], P["ay"], P["dUdt"])
 

@@ -13,9 +13,10 @@ from psph.sph.neighbours import neighbour_segment
 
 
 @njit(cache=True)
-def interaction_rates(i0, i1, nb, kp, do_momentum, do_conduction, gravity, viscous, kind, x, y, vx, vy,
-                      wall_vx, wall_vy, m, n, p, mu, T, kappa, ax, ay, dUdt):
-    """Acceleration (ax, ay) and/or dU/dt of owned material particles; boundaries get 0."""
+def interaction_rates(i0, i1, nb, kp, do_momentum, do_conduction, conduction_scale, gravity, viscous, kind,
+                      x, y, vx, vy, wall_vx, wall_vy, m, n, p, mu, T, kappa, ax, ay, dUdt):
+    """Acceleration (ax, ay) and/or dU/dt of owned material particles; boundaries get 0.
+    conduction_scale is the lattice calibration of psph.sph.kernels.lattice_laplacian_ratio."""
     kernel, h, sigma, support2 = kp
     inv_h = 1.0 / h
     eta2 = ETA2_OVER_H2 * h * h
@@ -63,4 +64,4 @@ def interaction_rates(i0, i1, nb, kp, do_momentum, do_conduction, gravity, visco
             ax[i] = fx / m[i] + gx
             ay[i] = fy / m[i] + gy
         if do_conduction:
-            dUdt[i] = heat / m[i]
+            dUdt[i] = conduction_scale * heat / m[i]

@@ -68,3 +68,25 @@ def lattice_number_density(kernel: int, h_over_dx: float, dim: int = 2) -> float
     r = np.sqrt(sum(g * g for g in grids)).ravel()
     sigma = normalisation(kernel, dim, h)
     return float(sum(kernel_w(kernel, ri / h, sigma) for ri in np.sort(r)))
+
+
+def lattice_laplacian_ratio(kernel: int, h_over_dx: float, eta2_over_h2: float) -> float:
+    """What the SPH (Brookshaw) Laplacian 2 sum_j V_j (f_i - f_j) r_ij.grad W_ij / (r^2 + eta^2)
+    returns for f = x^2 (exact value 2) on a perfect square lattice, divided by 2.
+
+    The truncated kernel sum makes the operator a few per cent weak for some kernels (Wendland C2
+    at h/dx = 1.3: 0.953); conduction divides by this ratio so the lattice diffuses at the true rate,
+    just as the particle mass is calibrated by the lattice number density.
+    """
+    h = h_over_dx
+    reach = int(math.ceil(SUPPORT * h)) + 1
+    sigma = normalisation(kernel, 2, h)
+    total = 0.0
+    for i in range(-reach, reach + 1):
+        for j in range(-reach, reach + 1):
+            r2 = float(i * i + j * j)
+            if r2 == 0.0:
+                continue
+            F = kernel_f(kernel, math.sqrt(r2) / h, sigma, h)
+            total += -(i * i) * r2 * F / (r2 + eta2_over_h2 * h * h)
+    return total / lattice_number_density(kernel, h_over_dx)
