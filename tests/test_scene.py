@@ -171,9 +171,9 @@ def test_walls():
     assert e.path == "walls.right.type" and "physics.motion = false" in e.message
     ok = validate(scene(walls={"right": {"type": "open"}, "left": {"type": "fixed", "T": 80, "kappa": 3}},
                         physics={"motion": False}, material={"kappa": 7}))
-    assert ok["walls"]["right"] == {"type": "open", "kappa": 7.0}
+    assert ok["walls"]["right"] == {"type": "open", "kappa": None}
     assert ok["walls"]["left"] == {"type": "fixed", "T": 80.0, "kappa": 3.0}
-    assert ok["walls"]["top"] == {"type": "adiabatic", "kappa": 7.0}
+    assert ok["walls"]["top"] == {"type": "adiabatic", "kappa": None}
 
 
 def region_error(region, index=0):
@@ -214,7 +214,7 @@ def test_regions_validated_structure():
 
 def test_bodies():
     out = validate(scene(bodies=[{"center": [0.5, 0.5], "radius": 0.1, "T": 80}]))["bodies"]
-    assert out == [{"shape": "circle", "center": [0.5, 0.5], "radius": 0.1, "T": 80.0, "kappa": 50.0}]
+    assert out == [{"shape": "circle", "center": [0.5, 0.5], "radius": 0.1, "T": 80.0, "kappa": None}]
     e = error(scene(bodies=[{"center": [0.5, 0.5], "radius": 0.1, "T": 80}, {"center": [0, 0], "T": 1}]))
     assert e.path == "bodies[1].radius" and "required for shape 'circle'" in e.message
     e = error(scene(bodies=[{"center": [0.5, 0.5], "radius": 0.1}]))
@@ -242,7 +242,7 @@ def test_defaults_filled_and_numbers_are_floats():
     assert s["material"] == {"rho0": 1000.0, "mu": 0.001, "cp": 4181.0, "kappa": 50.0}
     assert s["initial"] == {"T": 60.0, "regions": []}
     assert s["walls"]["layers"] == 0 and type(s["walls"]["layers"]) is int
-    assert s["walls"]["left"] == {"type": "adiabatic", "kappa": 50.0}
+    assert s["walls"]["left"] == {"type": "adiabatic", "kappa": None}
     assert s["bodies"] == []
     assert s["eos"] == {"law": "morris", "c0": 1.0, "p_background": 0.0} and type(s["eos"]["c0"]) is float
     assert s["physics"] == {"motion": True, "conduction": True, "gravity": [0.0, 0.0]}

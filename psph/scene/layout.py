@@ -109,11 +109,11 @@ def build_layout(scene) -> Layout:
                 ok &= wy < ny * dx
             wx, wy = wx[ok], wy[ok]
         fixed = spec["type"] == "fixed"
-        kappa = float(spec.get("kappa") if spec.get("kappa") is not None else mat["kappa"]) if fixed else 0.0
+        kappa = _boundary_kappa(spec.get("kappa")) if fixed else 0.0
         groups.append((WALL, wx, wy, np.full(wx.shape, spec["T"] if fixed else T0),
                        _uniform_props(wx.shape, mat, kappa)))
     for bx, by, body in bodies:
-        kappa = float(body.get("kappa") if body.get("kappa") is not None else mat["kappa"])
+        kappa = _boundary_kappa(body.get("kappa"))
         groups.append((BODY, bx, by, np.full(bx.shape, float(body["T"])), _uniform_props(bx.shape, mat, kappa)))
 
     kernel = KERNELS[p["kernel"]]
@@ -136,6 +136,11 @@ def build_layout(scene) -> Layout:
     pad = layers * dx
     box = (-pad, -pad, nx * dx + pad, ny * dx + pad)
     return Layout(P, dx, h, layers, (nx * dx, ny * dx), box, n0)
+
+
+def _boundary_kappa(kappa):
+    """A fixed-temperature boundary without a conductivity is a perfect reservoir (kappa = inf)."""
+    return float(kappa) if kappa is not None else math.inf
 
 
 def _uniform_props(shape, mat, kappa):

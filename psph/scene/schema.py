@@ -11,8 +11,8 @@ Shape of the validated dict (keys in schema order):
     walls.<side>.T unless type = "fixed"): those are absent;
   * optional keys without a default (the region overrides kappa/cp/rho0/mu)
     are present with value None, meaning "inherit from [material]";
-  * walls.<side>.kappa and bodies[i].kappa default to material.kappa,
-    time.output_interval to time.end / 10.
+  * walls.<side>.kappa and bodies[i].kappa are None when absent (a perfect
+    reservoir, see psph.physics.conduction); time.output_interval defaults to time.end / 10.
 A value of None in the input counts as absent, so validate(validate(x)) == validate(x).
 """
 from __future__ import annotations
@@ -93,8 +93,10 @@ REGION = table({
     "sinusoid": {"a": REQUIRED, "b": REQUIRED, "k": REQUIRED, "phase": 0.0, "side": REQUIRED},
 }, type_="tables")
 
-WALL_KAPPA = field("number", "wall thermal conductivity", units="W/(m degC)", ge=0.0,
-                   default_from="material.kappa")
+# No kappa on a fixed-temperature boundary means a perfect reservoir: it holds its T at the
+# material's edge (pair conductivity 4 kappa_i), not half a particle spacing inside the wall.
+WALL_KAPPA = field("number", "wall thermal conductivity (absent: perfect reservoir, T held at the material edge)",
+                   units="W/(m degC)", ge=0.0, optional=True)
 
 
 def wall_side(name):
@@ -130,8 +132,8 @@ SCHEMA = table({
         "center": field("vec2", "circle centre " + POINT, units="m"),
         "radius": field("number", "circle radius", units="m", gt=0.0),
         "T": temperature("fixed body temperature"),
-        "kappa": field("number", "body thermal conductivity", units="W/(m degC)", ge=0.0,
-                       default_from="material.kappa"),
+        "kappa": field("number", "body thermal conductivity (absent: perfect reservoir)",
+                       units="W/(m degC)", ge=0.0, optional=True),
     }, "fixed-temperature solid bodies", select="shape",
         variants={"circle": {"center": REQUIRED, "radius": REQUIRED}}, type_="tables"),
     "eos": table({
