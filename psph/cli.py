@@ -5,7 +5,7 @@ import sys
 
 from psph.errors import BlowUp, PsphError
 
-COMMANDS = ("case", "list", "check", "plot", "bench", "study")
+COMMANDS = ("case", "list", "check", "plot", "bench", "study", "sweep", "compare-eos", "dtconst")
 EXIT_INPUT, EXIT_BLOWUP, EXIT_CRASH = 2, 3, 1
 # Largest eq. (4) constant measured stable (tests/stability): leapfrog with motion off is
 # forward Euler in U, stable up to ~0.353 for the cubic kernel at h/dx = 1.3 (the paper: 0.5).
@@ -27,6 +27,8 @@ def parser():
     p.add_argument("--end-time", type=float, help="simulated end time in s (overrides time.end)")
     p.add_argument("--no-progress", action="store_true", help="do not show progress")
     p.add_argument("--no-plot", action="store_true", help="do not draw the final temperature PNG")
+    p.add_argument("--restart", metavar="OUT", help="continue the run in OUT from its last complete snapshot "
+                   "(any number of ranks) and append to OUT; use the same scene and --set values")
     sub.add_parser("list", help="list the built-in scenes")
     p = sub.add_parser("check", help="validate a scene and show particles, physics and time-step limits")
     _add_scene_args(p)
@@ -39,6 +41,7 @@ def parser():
     p.add_argument("--particles", type=int, default=40000)
     p.add_argument("--steps", type=int, default=50)
     p.add_argument("--json", help="write the results as JSON here")
+    p.add_argument("--np", type=int, default=2, help="also run on this many ranks (1: one rank only)")
     p = sub.add_parser("study", help="convergence/cost study of a scene over dx x kernel x dt-safety")
     _add_scene_args(p)
     p.add_argument("--dx", help="particle spacings, comma-separated (default: the scene's)")
@@ -48,6 +51,48 @@ def parser():
     p.add_argument("--end-time", type=float,
                    help="simulated end time in s (default: time.end, cut to the reference's limit)")
     p.add_argument("--out", help="output directory (default out/study-<scene name>)")
+    p = sub.add_parser("sweep", help="run a scene once per value of one key and draw the runs side by side",
+                       description="Run SCENE once per value of one key (the sweep axis), each into "
+                       "OUT/<key>-<value>/, then draw OUT/sweep.png (last snapshots on one colour scale, titled "
+                       "by their parameters) and write OUT/sweep.csv. The axis is the --set whose value has "
+                       "commas (--set eos.gamma=1,2,4,7), or --sweep KEY=v1,v2; exactly one axis. Other --set "
+                       "values apply to every run. A run that blows up keeps its last good snapshot; the "
+                       "sweep goes on (and exits 0).")
+    _add_scene_args(p)
+    p.add_argument("--sweep", action="append", default=[], metavar="KEY=V1,V2,...",
+                   help="the sweep axis, e.g. --sweep eos.c0_sq=0.005,0.01,0.05 (or give it as --set)")
+    p.add_argument("--out", help="output directory (default out/sweep-<scene>-<key>)")
+    p.add_argument("--end-time", type=float, help="simulated end time in s for every run (overrides time.end)")
+    p.add_argument("--field", default="T", choices=["T", "speed", "p", "rho"], help="field drawn (default T)")
+    p.add_argument("--no-progress", action="store_true", help="do not show progress")
+    p = sub.add_parser("compare-eos", help="run a scene under several equations of state, side by side",
+                       description="Run SCENE once per EOS law into OUT/<law>/ and compare them (table, "
+                       "OUT/compare-eos.csv, OUT/compare-eos.png). morris/tait take c0 from --set eos.c0, else "
+                       "the scene's, else the energy law's sound speed sqrt(gamma c0_sq T0 / rho0) at the initial "
+                       "T; energy takes c0_sq/gamma from --set, else the scene's, else the paper's 0.05/4; tait's "
+                       "gamma defaults to 7. A --set eos.KEY applies to every law that uses KEY.")
+    _add_scene_args(p)
+    p.add_argument("--laws", default="morris,tait,energy", help="comma-separated laws (default morris,tait,energy)")
+    p.add_argument("--out", help="output directory (default out/compare-eos-<scene>)")
+    p.add_argument("--end-time", type=float, help="simulated end time in s (overrides time.end)")
+    p.add_argument("--field", default="T", choices=["T", "speed", "p", "rho"], help="field drawn (default T)")
+    p.add_argument("--no-progress", action="store_true", help="do not show progress")
+    p = sub.add_parser("dtconst", help="search the constant of the conduction time-step limit (eq. 4)",
+                       description="Run a motionless conduction scene with time.conduction = each --constants "
+                       "value and against a small-constant reference; report stability and error per constant "
+                       "(table, OUT/dtconst.csv, OUT/dtconst.png), as the paper did to find 0.5.")
+    p.add_argument("scene", nargs="?", default="solid-conduction",
+                   help="scene with physics.motion = false (default solid-conduction)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene value (repeatable)")
+    p.add_argument("--constants", default="0.1,0.25,0.4,0.5,0.6,0.75,1.0",
+                   help="constants C to try, comma-separated (default 0.1,0.25,0.4,0.5,0.6,0.75,1.0)")
+    p.add_argument("--reference", type=float, default=0.02, help="C of the reference run (default 0.02)")
+    p.add_argument("--tolerance", type=float, default=0.01,
+                   help="converged if max |T - T_ref| <= this fraction of the T range (default 0.01)")
+    p.add_argument("--out", help="output directory (default out/dtconst-<scene>)")
+    p.add_argument("--end-time", type=float, help="simulated end time in s (overrides time.end)")
+    p.add_argument("--no-progress", action="store_true", help="do not show progress")
     return ap
 
 
@@ -144,8 +189,19 @@ def cmd_case(args, comm):
         scene["time"]["end"] = args.end_time
         scene["time"]["output_interval"] = min(scene["time"]["output_interval"], args.end_time)
     out = args.out or os.path.join("out", scene["name"])
-    sim = Simulation(scene, comm, out_dir=out, progress=not args.no_progress)
+    point = None
+    if args.restart:
+        from psph.io.restart import load_restart
+        if args.out and os.path.abspath(args.out) != os.path.abspath(args.restart):
+            raise PsphError(f"--out {args.out}: a restart appends to the run it continues ({args.restart}); "
+                            "drop --out")
+        out = args.restart
+        point = load_restart(out)
+    sim = Simulation(scene, comm, out_dir=out, progress=not args.no_progress, restart=point)
     if comm.rank == 0:
+        if point is not None:
+            print(f"restart from {point.path} Step#{point.index}: t = {point.time:.6g} s, step {point.step} "
+                  f"(written on {point.ranks} rank(s))", flush=True)
         print(f"psph {scene['name']}: {sim.n_total} particles " +
               ", ".join(f"{v} {k}" for k, v in sim.counts.items() if v) +
               f" on {comm.size} rank(s); step: " + " -> ".join(sim.pipeline.names()), flush=True)
@@ -158,7 +214,7 @@ def cmd_case(args, comm):
         print(f"done: t = {row['time']:.6g} s in {sim.steps_run} steps, {sim.wall_seconds:.1f} s wall, "
               f"{sim.n_total * sim.steps_run / max(sim.wall_seconds, 1e-9):.3g} particle-steps/s; "
               f"max speed {row['max_speed']:.3g} m/s, T in [{row['T_min']:.4g}, {row['T_max']:.4g}] C")
-        print(f"output: {out}/snapshots.h5, diagnostics.csv, run.json" + (f", {png}" if png else ""))
+        print(f"output: {out}/snapshots.h5, snapshots.xdmf, diagnostics.csv, run.json" + (f", {png}" if png else ""))
     return 0
 
 
@@ -182,5 +238,20 @@ def cmd_study(args, comm):
     return run_study(args, comm)
 
 
+def cmd_sweep(args, comm):
+    from psph.studies.sweep import run_sweep
+    return run_sweep(args, comm)
+
+
+def cmd_compare_eos(args, comm):
+    from psph.studies.compare import run_compare
+    return run_compare(args, comm)
+
+
+def cmd_dtconst(args, comm):
+    from psph.studies.dtconst import run_dtconst
+    return run_dtconst(args, comm)
+
+
 COMMAND_FUNCS = {"case": cmd_case, "list": cmd_list, "check": cmd_check, "plot": cmd_plot, "bench": cmd_bench,
-                 "study": cmd_study}
+                 "study": cmd_study, "sweep": cmd_sweep, "compare-eos": cmd_compare_eos, "dtconst": cmd_dtconst}

@@ -10,7 +10,8 @@ import numpy as np
 import psph
 from psph.errors import BlowUp, PsphError
 from psph.io.diagnostics import DiagnosticsCSV
-from psph.io.snapshots import SnapshotWriter
+from psph.io import restart as restarts
+from psph.io.xdmf import write_xdmf
 from psph.parallel import Domain
 from psph.particles import BODY, FLUID, KIND_NAMES, SNAPSHOT_FIELDS, WALL
 from psph.physics import eos
@@ -24,8 +25,9 @@ from psph import timestep
 
 
 class Simulation:
-    def __init__(self, scene, comm, out_dir=None, progress=False):
-        self.scene, self.comm, self.out_dir = scene, comm, out_dir
+    def __init__(self, scene, comm, out_dir=None, progress=False, restart=None):
+        # restart: a psph.io.restart.RestartPoint to continue from (None: start at t = 0)
+        self.scene, self.comm, self.out_dir, self.restart = scene, comm, out_dir, restart
         self.progress = progress and comm.rank == 0
         self.layout = build_layout(scene)
         lay = self.layout
@@ -40,8 +42,15 @@ class Simulation:
         self.physics = scene_physics(scene, lay)
         self.pipeline = build_pipeline(scene, lay, self.domain)
         s = self.state
-        s.P, s.i0, s.i1, s.nb = self.domain.distribute(lay.particles)
-        self.pipeline.run(self.pipeline.setup, s)
+        if restart is None:
+            s.P, s.i0, s.i1, s.nb = self.domain.distribute(lay.particles)
+            self.pipeline.run(self.pipeline.setup, s)
+        else:
+            s.P, s.i0, s.i1, s.nb = self.domain.distribute(restarts.restored_particles(restart, lay))
+            s.t, s.step = restart.time, restart.step
+            self.pipeline.run(restarts.restart_setup(self.pipeline.setup), s)
+            if restart.limits is not None:
+                s.limits = dict(restart.limits)
         self.counts = {KIND_NAMES[k]: lay.count(k) for k in (FLUID, WALL, BODY)}
         self.n_total = len(lay.particles)
         fixed = float(scene["time"].get("dt", 0.0) or 0.0)
@@ -80,7 +89,7 @@ class Simulation:
 
     def snapshot_fields(self):
         s = self.state
-        return {f: s.P[f][s.owned()].copy() for f in SNAPSHOT_FIELDS}
+        return {f: s.P[f][s.owned()].copy() for f in SNAPSHOT_FIELDS + restarts.RESTART_FIELDS}
 
     def pair_count(self):
         s = self.state
@@ -98,9 +107,13 @@ class Simulation:
             if comm.rank == 0:
                 os.makedirs(out, exist_ok=True)
             comm.barrier()
-            writer = SnapshotWriter(os.path.join(out, "snapshots.h5"), comm, scene_to_toml(scene), psph.__version__)
-            diag = DiagnosticsCSV(os.path.join(out, "diagnostics.csv")) if comm.rank == 0 else None
-        outputs = 0
+            resume = self.restart.index if self.restart is not None else None
+            writer = restarts.SafeSnapshotWriter(os.path.join(out, "snapshots.h5"), comm, scene_to_toml(scene),
+                                                 psph.__version__, resume_after=resume)
+            if comm.rank == 0:
+                csv_path = os.path.join(out, "diagnostics.csv")
+                diag = DiagnosticsCSV(csv_path) if resume is None else restarts.reopen_diagnostics(csv_path, resume + 1)
+        outputs = 0 if self.restart is None else self.restart.index + 1
         status, message = "ok", ""
         wall0 = time.perf_counter()
         steps0 = s.step
@@ -114,16 +127,18 @@ class Simulation:
                 eos.temperature_from_energy(s.i0, s.i1, P["kind"], P["U"], P["cp"], P["T"])
             row = self.diagnostics()
             if writer is not None:
-                writer.write(outputs, s.t, s.step, self.snapshot_fields())
+                writer.write(outputs, s.t, s.step, self.snapshot_fields(),
+                             {restarts.LIMITS_ATTR: [s.limits[k] for k in timestep.LIMITS]})
             if diag is not None:
                 diag.write_row(row)
             outputs += 1
             return row
 
-        self.last_row = output()
         n_out = max(1, int(round(end / interval)))
+        first = 1 if self.restart is None else restarts.first_output_slot(self.restart, interval)
+        self.last_row = output() if self.restart is None else self.diagnostics()
         try:
-            for k in range(1, n_out + 1):
+            for k in range(first, n_out + 1):
                 t_target = end if k == n_out else k * interval
                 while s.t < t_target * (1 - 1e-14):
                     s.dt = self.next_dt(t_target)
@@ -140,17 +155,31 @@ class Simulation:
                 self.last_row = output()
                 if max_steps and s.step - steps0 >= max_steps:
                     break
-        except BlowUp as e:
+        except BlowUp as e:  # detected through the global reduce: every rank is here together
             status, message = "blow-up", str(e)
+            raise
+        except BaseException:
+            # this rank failed alone: no collective call may follow (peers would wait forever);
+            # the CLI aborts the job
+            status = "error"
             raise
         finally:
             if bar:
                 bar.close()
             self.wall_seconds = time.perf_counter() - wall0
             self.steps_run = s.step - steps0
-            if out:
+            if out and status != "error":
                 self.write_run_log(os.path.join(out, "run.json"), status, message)
+                if comm.rank == 0:
+                    self._write_xdmf(out)
         return self.last_row
+
+    @staticmethod
+    def _write_xdmf(out):
+        try:
+            write_xdmf(os.path.join(out, "snapshots.h5"), os.path.join(out, "snapshots.xdmf"))
+        except Exception as exc:  # an index is a convenience: never hide the run's own outcome
+            print(f"psph: warning: could not write {out}/snapshots.xdmf: {exc}", file=sys.stderr)
 
     def _blowup_message(self, cause, pid, outputs):
         s = self.state
@@ -168,9 +197,8 @@ class Simulation:
         comm = self.comm
         timers = {k: {"calls": v[0], "seconds": v[1]} for k, v in self.pipeline.timers.items()}
         per_rank = comm.gather(dict(rank=comm.rank, owned=self.state.i1 - self.state.i0,
-                                    halo=list(self.domain.halo_sizes), kernels=timers,
-                                    comm_seconds=self.domain.comm.seconds,
-                                    halo_bytes=self.domain.halo_bytes, bytes_sent=comm.bytes_sent))
+                                    kernels=timers, comm_seconds=self.domain.comm.seconds,
+                                    bytes_sent=comm.bytes_sent, **self.domain.stats()))
         steps = max(self.steps_run, 1)
         log = dict(scene=self.scene["name"], status=status, message=message, ranks=comm.size,
                    physics=self.physics, pipeline=self.pipeline.names(), particles=dict(self.counts, total=self.n_total),
@@ -179,6 +207,9 @@ class Simulation:
                    kernels=timers, rebalances=self.domain.rebalances, per_rank=per_rank,
                    bytes_exchanged_per_step=sum(r["bytes_sent"] for r in per_rank) / steps if per_rank else 0,
                    psph_version=psph.__version__)
+        if self.restart is not None:
+            r = self.restart
+            log["restarted_from"] = dict(path=r.path, index=r.index, time=r.time, step=r.step, ranks=r.ranks)
         return log
 
     def write_run_log(self, path, status, message):

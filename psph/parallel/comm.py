@@ -1,4 +1,8 @@
-"""A thin wrapper over an mpi4py communicator: buffer-based collectives on numpy arrays."""
+"""A thin wrapper over an mpi4py communicator: buffer-based collectives on numpy arrays.
+
+`seconds` is the wall time spent inside MPI calls (transfer plus waiting for the other
+ranks), `bytes_sent` the payload this rank sent point to point or all-to-all.
+"""
 import sys
 import time
 
@@ -14,63 +18,62 @@ class Comm:
         self.seconds = 0.0        # time spent inside communication calls
         self.bytes_sent = 0
 
+    def _timed(self, fn, *args, **kw):
+        t = time.perf_counter()
+        try:
+            return fn(*args, **kw)
+        finally:
+            self.seconds += time.perf_counter() - t
+
     # --- reductions -------------------------------------------------------------------
-    def min_array(self, values) -> np.ndarray:
-        """Element-wise global MIN: exact, so it cannot change a bit with the rank count."""
-        local = np.ascontiguousarray(values, dtype=np.float64)
+    def _allreduce(self, values, dtype, op):
+        local = np.ascontiguousarray(values, dtype=dtype)
         if self.size == 1:
             return local.copy()
         out = np.empty_like(local)
-        t = time.perf_counter()
-        self.mpi.Allreduce(local, out, op=MPI.MIN)
-        self.seconds += time.perf_counter() - t
+        self._timed(self.mpi.Allreduce, local, out, op=op)
         return out
 
+    def min_array(self, values) -> np.ndarray:
+        """Element-wise global MIN: exact, so it cannot change a bit with the rank count."""
+        return self._allreduce(values, np.float64, MPI.MIN)
+
     def sum_array(self, values) -> np.ndarray:
-        local = np.ascontiguousarray(values, dtype=np.float64)
-        if self.size == 1:
-            return local.copy()
-        out = np.empty_like(local)
-        self.mpi.Allreduce(local, out, op=MPI.SUM)
-        return out
+        return self._allreduce(values, np.float64, MPI.SUM)
 
     def max_array(self, values) -> np.ndarray:
         return -self.min_array(-np.asarray(values, dtype=np.float64))
 
     def sum_int(self, n: int) -> int:
-        if self.size == 1:
-            return int(n)
-        return int(self.mpi.allreduce(int(n), op=MPI.SUM))
+        return int(self._allreduce([int(n)], np.int64, MPI.SUM)[0])
 
     def sum_int_array(self, values) -> np.ndarray:
-        local = np.ascontiguousarray(values, dtype=np.int64)
-        if self.size == 1:
-            return local.copy()
-        out = np.empty_like(local)
-        self.mpi.Allreduce(local, out, op=MPI.SUM)
-        return out
+        return self._allreduce(values, np.int64, MPI.SUM)
 
     def exscan_int(self, n: int) -> int:
         if self.size == 1:
             return 0
-        v = self.mpi.exscan(int(n), op=MPI.SUM)
+        v = self._timed(self.mpi.exscan, int(n), op=MPI.SUM)
         return 0 if v is None else int(v)
 
     def allgather_int(self, n: int) -> np.ndarray:
         out = np.empty(self.size, dtype=np.int64)
-        self.mpi.Allgather(np.array([n], dtype=np.int64), out)
+        if self.size == 1:
+            out[0] = n
+            return out
+        self._timed(self.mpi.Allgather, np.array([n], dtype=np.int64), out)
         return out
 
     # --- objects and arrays -------------------------------------------------------------
     def bcast(self, obj, root=0):
-        return obj if self.size == 1 else self.mpi.bcast(obj, root=root)
+        return obj if self.size == 1 else self._timed(self.mpi.bcast, obj, root=root)
 
     def gather(self, obj, root=0):
-        return [obj] if self.size == 1 else self.mpi.gather(obj, root=root)
+        return [obj] if self.size == 1 else self._timed(self.mpi.gather, obj, root=root)
 
     def barrier(self):
         if self.size > 1:
-            self.mpi.Barrier()
+            self._timed(self.mpi.Barrier)
 
     def gather_arrays(self, arrays: dict, root=0):
         """Concatenate each array over ranks in rank order on root (None elsewhere)."""
@@ -84,7 +87,7 @@ class Comm:
             if self.rank == root:
                 buf = np.empty(int(counts.sum()), dtype=local.dtype)
                 recv = [buf, counts, MPI._typedict[local.dtype.char]]
-            self.mpi.Gatherv(local, recv, root=root)
+            self._timed(self.mpi.Gatherv, local, recv, root=root)
             if self.rank == root:
                 out[name] = buf
         return out
@@ -95,11 +98,10 @@ class Comm:
         recv = np.empty((recv_count,) + send.shape[1:], dtype=send.dtype)
         if self.size == 1:
             return recv
-        t = time.perf_counter()
         d = dest if dest >= 0 else MPI.PROC_NULL
         s = source if source >= 0 else MPI.PROC_NULL
-        self.mpi.Sendrecv(np.ascontiguousarray(send), dest=d, sendtag=7, recvbuf=recv, source=s, recvtag=7)
-        self.seconds += time.perf_counter() - t
+        self._timed(self.mpi.Sendrecv, np.ascontiguousarray(send), dest=d, sendtag=7, recvbuf=recv,
+                    source=s, recvtag=7)
         if dest >= 0:
             self.bytes_sent += send.nbytes
         return recv
@@ -110,9 +112,12 @@ class Comm:
 
     def alltoallv_rows(self, send: np.ndarray, counts: np.ndarray) -> np.ndarray:
         """Rows of `send` grouped by destination rank (counts[r] rows for rank r) -> rows received."""
+        counts = np.ascontiguousarray(counts, dtype=np.int64)
+        if self.size == 1:
+            return np.ascontiguousarray(send[:counts[0]]).copy()
         t = time.perf_counter()
         recv_counts = np.empty(self.size, dtype=np.int64)
-        self.mpi.Alltoall(np.ascontiguousarray(counts, dtype=np.int64), recv_counts)
+        self.mpi.Alltoall(counts, recv_counts)
         width = int(np.prod(send.shape[1:])) if send.ndim > 1 else 1
         sdispl = np.concatenate([[0], np.cumsum(counts)[:-1]]) * width
         rdispl = np.concatenate([[0], np.cumsum(recv_counts)[:-1]]) * width
@@ -129,3 +134,8 @@ class Comm:
         sys.stdout.flush()
         sys.stderr.flush()
         self.mpi.Abort(code)
+
+    @classmethod
+    def local(cls) -> "Comm":
+        """A one-rank communicator for this process alone (a serial run inside an MPI job)."""
+        return cls(MPI.COMM_SELF)

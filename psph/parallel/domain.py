@@ -5,6 +5,9 @@ support wide, a rank's halo is exactly the last column of its left neighbour and
 column of its right neighbour. Local arrays are laid out [left halo | owned | right halo],
 all sorted by (column, row, id), which is the global order: neighbour sums are therefore
 the same on any number of ranks (see psph.sph.neighbours).
+
+Messages carry many fields as the columns of one float64 matrix; integer fields travel as
+their int64 bit patterns viewed as float64, so every value arrives bit for bit.
 """
 import numpy as np
 
@@ -33,8 +36,35 @@ def balanced_edges(column_counts: np.ndarray, size: int) -> np.ndarray:
     return np.array(edges, dtype=np.int64)
 
 
+def pack(P: Particles, fields, index) -> np.ndarray:
+    """Rows P[index] of `fields` as one (rows, len(fields)) float64 matrix."""
+    rows = len(range(*index.indices(len(P)))) if isinstance(index, slice) else len(index)
+    buf = np.empty((rows, len(fields)), np.float64)
+    for k, f in enumerate(fields):
+        col = P[f][index]
+        if f in INT_NAMES:
+            col = col.astype(np.int64).view(np.float64)
+        buf[:, k] = col
+    return buf
+
+
+def unpack(buf: np.ndarray, fields, P: Particles, dst=slice(None)):
+    """Inverse of pack: write the columns of buf into P[f][dst]."""
+    for k, f in enumerate(fields):
+        col = buf[:, k]
+        if f in INT_NAMES:
+            col = np.ascontiguousarray(col).view(np.int64).astype(dtype_of(f))
+        P[f][dst] = col
+
+
 class Domain:
-    """This rank's strip and the operations that move particles between ranks."""
+    """This rank's strip and the operations that move particles between ranks.
+
+    Counters (cumulative, this rank): migrated = particles sent to another rank because
+    they crossed a strip edge, rebalance_moved = particles sent because the edges moved,
+    migration_bytes, halo_bytes (sent by halo builds and refreshes), halo_updates,
+    rebalances (times the strip edges actually moved).
+    """
 
     def __init__(self, comm, grid):
         self.comm, self.grid = comm, grid
@@ -43,9 +73,22 @@ class Domain:
         self.right = self.rank + 1 if self.rank < self.size - 1 else -1
         self.edges = None
         self.rebalances = 0
+        self.migrated = 0
+        self.rebalance_moved = 0
+        self.migration_bytes = 0
         self.halo_sizes = (0, 0)
-        self.halo_bytes = 0       # bytes sent by halo updates, cumulative
+        self.halo_bytes = 0
+        self.halo_updates = 0
         self._send = (slice(0, 0), slice(0, 0))
+        self._layout = (0, 0)
+
+    def stats(self) -> dict:
+        """This rank's decomposition counters, for the run log."""
+        return dict(columns=[int(self.edges[self.rank]), int(self.edges[self.rank + 1])] if self.edges is not None
+                    else None, halo=list(self.halo_sizes), migrated=self.migrated,
+                    rebalance_moved=self.rebalance_moved,
+                    migration_bytes=self.migration_bytes, halo_bytes=self.halo_bytes,
+                    halo_updates=self.halo_updates, rebalances=self.rebalances)
 
     # --- ownership ----------------------------------------------------------------------
     def owner(self, column):
@@ -66,100 +109,100 @@ class Domain:
         return self.redistribute(P_global.take(np.nonzero(mine)[0]))
 
     # --- migration, sorting, halo build ------------------------------------------------------
-    def migrate(self, owned: Particles) -> Particles:
-        """Send every particle to the rank owning its column (ids and all fields kept)."""
+    def migrate(self, owned: Particles, rebalancing=False) -> Particles:
+        """Send every particle whose column another rank owns to that rank (ids and all fields
+        kept). Only the leavers travel; the others stay in place."""
         if self.size == 1:
             return owned
         cx, _ = self.columns(owned)
         dest = self.owner(cx)
-        order = np.argsort(dest, kind="stable")
-        counts = np.bincount(dest, minlength=self.size).astype(np.int64)
-        floats = [f for f in ALL_FIELDS if f not in INT_NAMES]
-        fbuf = np.stack([owned[f][order] for f in floats], axis=1)
-        ibuf = np.stack([owned[f][order].astype(np.int64) for f in INT_NAMES], axis=1)
-        frecv = self.comm.alltoallv_rows(fbuf, counts)
-        irecv = self.comm.alltoallv_rows(ibuf, counts)
-        arrays = {f: np.ascontiguousarray(frecv[:, k]) for k, f in enumerate(floats)}
-        arrays.update({f: irecv[:, k].astype(dtype_of(f)) for k, f in enumerate(INT_NAMES)})
-        return Particles(arrays)
+        leaving = np.nonzero(dest != self.rank)[0]
+        leaving = leaving[np.argsort(dest[leaving], kind="stable")]
+        counts = np.bincount(dest[leaving], minlength=self.size).astype(np.int64)
+        recv = self.comm.alltoallv_rows(pack(owned, ALL_FIELDS, leaving), counts)
+        if rebalancing:
+            self.rebalance_moved += len(leaving)
+        else:
+            self.migrated += len(leaving)
+        self.migration_bytes += len(leaving) * len(ALL_FIELDS) * 8
+        if len(leaving) == 0 and len(recv) == 0:
+            return owned
+        stay = np.ones(len(owned), bool)
+        stay[leaving] = False
+        arrived = Particles.empty(len(recv))
+        unpack(recv, ALL_FIELDS, arrived)
+        return Particles.concat([owned.take(stay), arrived])
 
-    def redistribute(self, owned: Particles):
+    def redistribute(self, owned: Particles, rebalancing=False):
         """Migrate, sort by (column, row, id) and build the halo.
 
         Returns (P, i0, i1, nb): local particles [left halo | owned | right halo], the owned
         range and the cell list tuple for the pair kernels.
         """
-        owned = self.migrate(owned)
+        owned = self.migrate(owned, rebalancing)
         lo, hi = int(self.edges[self.rank]), int(self.edges[self.rank + 1])
         cx, cy = self.columns(owned)
         order, start = sort_by_cell(cx, cy, owned["id"], lo, hi - lo, self.grid.ncy)
-        owned = owned.take(order)
         ncy = self.grid.ncy
         n = len(owned)
         send_left = slice(0, int(start[ncy]))
         send_right = slice(int(start[(hi - lo - 1) * ncy]), n)
         # a new halo carries the persistent fields; derived ones are refreshed by update_halo
-        halos = self._exchange(owned, send_left, send_right, PERSISTENT)
-        return self._assemble(owned, halos, lo, hi)
-
-    def _exchange(self, owned, send_left, send_right, fields):
-        """Halo particles (left, right) received from the neighbours, with `fields` filled."""
-        comm = self.comm
-        nl_send = send_left.stop - send_left.start
-        nr_send = send_right.stop - send_right.start
-        # my left column goes left (their right halo); my right column goes right
-        n_right_halo = comm.shift_count(nl_send, self.left, self.right)
-        n_left_halo = comm.shift_count(nr_send, self.right, self.left)
-        halos = []
-        for sl, dest, src, nrecv in ((send_left, self.left, self.right, n_right_halo),
-                                     (send_right, self.right, self.left, n_left_halo)):
-            H = Particles.empty(nrecv)
-            self._pack_shift(owned, sl, dest, src, H, slice(0, nrecv), fields)
-            halos.append(H)
-        self._send = (send_left, send_right)
-        self.halo_sizes = (n_left_halo, n_right_halo)
-        return halos
-
-    def _pack_shift(self, src_P, send_slice, dest, src, dst_P, dst_slice, fields):
-        floats = [f for f in fields if f not in INT_NAMES]
-        ints = [f for f in fields if f in INT_NAMES]
-        nrecv = dst_slice.stop - dst_slice.start
-        for group, dtype in ((floats, np.float64), (ints, np.int64)):
-            if not group:
-                continue
-            buf = np.empty((send_slice.stop - send_slice.start, len(group)), dtype)
-            for k, f in enumerate(group):
-                buf[:, k] = src_P[f][send_slice]
-            got = self.comm.shift(buf, dest, src, nrecv if src >= 0 else 0)
-            if src >= 0:
-                for k, f in enumerate(group):
-                    dst_P[f][dst_slice] = got[:, k]
-            if dest >= 0:
-                self.halo_bytes += buf.nbytes
-
-    def _assemble(self, owned, halos, lo, hi):
-        right_halo, left_halo = halos
-        P = Particles.concat([left_halo, owned, right_halo])
+        left_halo, right_halo = self._build_halos(owned, order, send_left, send_right)
+        owned = owned.take(order)
+        P = Particles.concat([left_halo, owned, right_halo]) if len(left_halo) + len(right_halo) else owned
         i0 = len(left_halo)
-        i1 = i0 + len(owned)
+        i1 = i0 + n
+        self._send = (send_left, send_right)
+        self._layout = (i0, i1)
         col_lo = lo - 1 if self.left >= 0 else lo
         col_hi = hi + 1 if self.right >= 0 else hi
-        cx, cy = self.columns(P)
-        start = cell_starts(cx, cy, col_lo, col_hi - col_lo, self.grid.ncy)
-        self._layout = (i0, i1)
-        nb = (cx, cy, start, col_lo, col_hi - col_lo, self.grid.ncy)
+        (lcx, lcy), (rcx, rcy) = self.columns(left_halo), self.columns(right_halo)
+        cx_all = np.concatenate([lcx, cx[order], rcx])
+        cy_all = np.concatenate([lcy, cy[order], rcy])
+        cell_start = cell_starts(cx_all, cy_all, col_lo, col_hi - col_lo, ncy)
+        nb = (cx_all, cy_all, cell_start, col_lo, col_hi - col_lo, ncy)
         return P, i0, i1, nb
 
+    def _build_halos(self, owned, order, send_left, send_right):
+        """(left halo, right halo) received from the neighbours, with the persistent fields."""
+        comm = self.comm
+        if self.size == 1:
+            return Particles.empty(0), Particles.empty(0)
+        # my first column goes left (their right halo); my last column goes right
+        n_right = comm.shift_count(send_left.stop - send_left.start, self.left, self.right)
+        n_left = comm.shift_count(send_right.stop - send_right.start, self.right, self.left)
+        halos = []
+        for sl, dest, src, nrecv in ((send_left, self.left, self.right, n_right),
+                                     (send_right, self.right, self.left, n_left)):
+            buf = pack(owned, PERSISTENT, order[sl] if dest >= 0 else order[:0])
+            got = comm.shift(buf, dest, src, nrecv if src >= 0 else 0)
+            if dest >= 0:
+                self.halo_bytes += buf.nbytes
+            H = Particles.empty(len(got))
+            unpack(got, PERSISTENT, H)
+            halos.append(H)
+        right_halo, left_halo = halos
+        self.halo_sizes = (n_left, n_right)
+        return left_halo, right_halo
+
     def update_halo(self, P, fields):
-        """Refresh `fields` of the halo copies from their owners (positions unchanged)."""
+        """Refresh exactly `fields` of the halo copies from their owners (positions unchanged)."""
         if self.size == 1 or not fields:
             return
         i0, i1 = self._layout
-        send_left, send_right = self._send
-        shift = lambda s: slice(s.start + i0, s.stop + i0)  # owned slices -> local indices
         nl, nr = self.halo_sizes
-        self._pack_shift(P, shift(send_left), self.left, self.right, P, slice(i1, i1 + nr), fields)
-        self._pack_shift(P, shift(send_right), self.right, self.left, P, slice(0, nl), fields)
+        fields = tuple(fields)
+        for sl, dest, src, dst in ((self._send[0], self.left, self.right, slice(i1, i1 + nr)),
+                                   (self._send[1], self.right, self.left, slice(0, nl))):
+            rows = slice(sl.start + i0, sl.stop + i0) if dest >= 0 else slice(0, 0)  # owned -> local indices
+            buf = pack(P, fields, rows)
+            got = self.comm.shift(buf, dest, src, (dst.stop - dst.start) if src >= 0 else 0)
+            if src >= 0:
+                unpack(got, fields, P, dst)
+            if dest >= 0:
+                self.halo_bytes += buf.nbytes
+        self.halo_updates += 1
 
     # --- load balance ---------------------------------------------------------------------
     def imbalance(self, n_owned: int) -> float:
@@ -167,9 +210,13 @@ class Domain:
         return float(counts.max() / max(counts.min(), 1))
 
     def rebalance(self, owned: Particles):
-        """Move strip edges so each rank holds about the same number of particles."""
+        """Move strip edges so each rank holds about the same number of particles; counted
+        only when the edges actually move (column granularity may not allow better)."""
         cx, _ = self.columns(owned)
         counts = self.comm.sum_int_array(np.bincount(cx, minlength=self.grid.ncx))
-        self.edges = balanced_edges(counts, self.size)
-        self.rebalances += 1
-        return self.redistribute(owned)
+        edges = balanced_edges(counts, self.size)
+        moved = not np.array_equal(edges, self.edges)
+        if moved:
+            self.edges = edges
+            self.rebalances += 1
+        return self.redistribute(owned, rebalancing=moved)

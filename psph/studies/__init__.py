@@ -1,0 +1,1 @@
+"""Studies built on the solver: the benchmark (bench.py) and parameter studies."""
