@@ -5,7 +5,7 @@ import sys
 
 from psph.errors import BlowUp, PsphError
 
-COMMANDS = ("case", "list", "check", "plot", "bench", "study", "sweep", "compare-eos", "dtconst")
+COMMANDS = ("case", "list", "check", "plot", "bench", "study", "sweep", "compare-eos", "dtconst", "measure")
 EXIT_INPUT, EXIT_BLOWUP, EXIT_CRASH = 2, 3, 1
 # Largest eq. (4) constant measured stable (tests/stability): leapfrog with motion off is
 # forward Euler in U, stable up to ~0.353 for the cubic kernel at h/dx = 1.3 (the paper: 0.5).
@@ -38,8 +38,11 @@ def parser():
     p.add_argument("--step", type=int, default=-1, help="output index (default: last)")
     p.add_argument("--png", help="PNG path (default OUT/<field>_<step>.png)")
     p = sub.add_parser("bench", help="benchmark the heated-box step")
-    p.add_argument("--particles", type=int, default=40000)
+    p.add_argument("--particles", default="40000",
+                   help="fluid particles; several sizes comma-separated print the O(N) table")
+    p.add_argument("--scaling", action="store_true", help="the O(N) table at 10000,40000,160000,640000")
     p.add_argument("--steps", type=int, default=50)
+    p.add_argument("--repeat", type=int, default=3, help="timed blocks of STEPS steps; the fastest counts")
     p.add_argument("--json", help="write the results as JSON here")
     p.add_argument("--np", type=int, default=2, help="also run on this many ranks (1: one rank only)")
     p = sub.add_parser("study", help="convergence/cost study of a scene over dx x kernel x dt-safety")
@@ -64,6 +67,8 @@ def parser():
     p.add_argument("--out", help="output directory (default out/sweep-<scene>-<key>)")
     p.add_argument("--end-time", type=float, help="simulated end time in s for every run (overrides time.end)")
     p.add_argument("--field", default="T", choices=["T", "speed", "p", "rho"], help="field drawn (default T)")
+    p.add_argument("--plot-only", action="store_true",
+                   help="do not run: redraw the figure and table from the runs already in OUT")
     p.add_argument("--no-progress", action="store_true", help="do not show progress")
     p = sub.add_parser("compare-eos", help="run a scene under several equations of state, side by side",
                        description="Run SCENE once per EOS law into OUT/<law>/ and compare them (table, "
@@ -76,6 +81,8 @@ def parser():
     p.add_argument("--out", help="output directory (default out/compare-eos-<scene>)")
     p.add_argument("--end-time", type=float, help="simulated end time in s (overrides time.end)")
     p.add_argument("--field", default="T", choices=["T", "speed", "p", "rho"], help="field drawn (default T)")
+    p.add_argument("--plot-only", action="store_true",
+                   help="do not run: redraw the figure and table from the runs already in OUT")
     p.add_argument("--no-progress", action="store_true", help="do not show progress")
     p = sub.add_parser("dtconst", help="search the constant of the conduction time-step limit (eq. 4)",
                        description="Run a motionless conduction scene with time.conduction = each --constants "
@@ -85,14 +92,27 @@ def parser():
                    help="scene with physics.motion = false (default solid-conduction)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene value (repeatable)")
-    p.add_argument("--constants", default="0.1,0.25,0.4,0.5,0.6,0.75,1.0",
-                   help="constants C to try, comma-separated (default 0.1,0.25,0.4,0.5,0.6,0.75,1.0)")
+    p.add_argument("--constants", default="0.1,0.2,0.25,0.3,0.35,0.4,0.5,0.75,1.0",
+                   help="constants C to try, comma-separated (default 0.1,0.2,0.25,0.3,0.35,0.4,0.5,0.75,1.0)")
     p.add_argument("--reference", type=float, default=0.02, help="C of the reference run (default 0.02)")
     p.add_argument("--tolerance", type=float, default=0.01,
                    help="converged if max |T - T_ref| <= this fraction of the T range (default 0.01)")
     p.add_argument("--out", help="output directory (default out/dtconst-<scene>)")
     p.add_argument("--end-time", type=float, help="simulated end time in s (overrides time.end)")
     p.add_argument("--no-progress", action="store_true", help="do not show progress")
+    p = sub.add_parser("measure", help="cavity measures of a run: Nusselt number, mid-line velocity maxima",
+                       description="Measure heated-cavity runs from their snapshots (psph.studies.measures): the "
+                       "Nusselt number at the hot and cold walls (heat flow of the SPH conduction pair term) and "
+                       "the velocity maxima on the mid-lines (kernel interpolation) in alpha/L, against de Vahl "
+                       "Davis (1983) when the scene has a tabulated flow.rayleigh and Pr = 0.71.")
+    p.add_argument("out", nargs="+", help="run output directories (or their snapshots.h5)")
+    p.add_argument("quantity", choices=["nusselt", "velocity", "all"])
+    p.add_argument("--step", type=int, default=-1, help="output index (default: last complete)")
+    p.add_argument("--average", type=int, default=1, help="average over this many snapshots ending at --step")
+    p.add_argument("--history", action="store_true", help="one line per snapshot instead (is it steady?)")
+    p.add_argument("--csv", help="write the table here")
+    p.add_argument("--png", help="draw the errors against de Vahl Davis here")
+    p.add_argument("--json", help="write the measures as JSON here")
     return ap
 
 
@@ -253,5 +273,11 @@ def cmd_dtconst(args, comm):
     return run_dtconst(args, comm)
 
 
+def cmd_measure(args, comm):
+    from psph.studies.measures import run_measure
+    return run_measure(args, comm)
+
+
 COMMAND_FUNCS = {"case": cmd_case, "list": cmd_list, "check": cmd_check, "plot": cmd_plot, "bench": cmd_bench,
-                 "study": cmd_study, "sweep": cmd_sweep, "compare-eos": cmd_compare_eos, "dtconst": cmd_dtconst}
+                 "study": cmd_study, "sweep": cmd_sweep, "compare-eos": cmd_compare_eos, "dtconst": cmd_dtconst,
+                 "measure": cmd_measure}

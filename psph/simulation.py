@@ -48,9 +48,8 @@ class Simulation:
         else:
             s.P, s.i0, s.i1, s.nb = self.domain.distribute(restarts.restored_particles(restart, lay))
             s.t, s.step = restart.time, restart.step
-            self.pipeline.run(restarts.restart_setup(self.pipeline.setup), s)
-            if restart.limits is not None:
-                s.limits = dict(restart.limits)
+            self.pipeline.run(self.pipeline.setup, s)
+            restarts.reimpose(restart, s, self.pipeline)
         self.counts = {KIND_NAMES[k]: lay.count(k) for k in (FLUID, WALL, BODY)}
         self.n_total = len(lay.particles)
         fixed = float(scene["time"].get("dt", 0.0) or 0.0)

@@ -1,0 +1,301 @@
+"""Restart (`python -m psph CASE --restart OUT`), crash-safe snapshot appends and the XDMF index.
+
+A run stopped after K outputs and restarted must reach the uninterrupted run's final state
+bit for bit, on the same or another number of ranks; interrupted or damaged files must be
+skipped or reported, never crash a restart.
+"""
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from psph.errors import InputError
+from psph.io.diagnostics import read_diagnostics
+from psph.io.restart import (RESTORED_FIELDS, journal_path, load_restart, recover_snapshot_file)
+from psph.io.snapshots import list_steps, read_snapshot
+from psph.parallel import Comm
+from psph.scene import load_scene
+from psph.simulation import Simulation
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# Small heated box with strong gravity: motion, heat, walls and a binding CFL limit.
+BOX = textwrap.dedent("""\
+    name = "restart-box"
+    [domain]
+    size = [0.2, 0.2]
+    [particles]
+    dx = 0.02
+    [initial]
+    T = 60.0
+    [walls]
+    left = { type = "fixed", T = 80.0 }
+    right = { type = "fixed", T = 40.0 }
+    [eos]
+    law = "energy"
+    c0_sq = 0.05
+    gamma = 4.0
+    [physics]
+    gravity = [0.0, -0.01]
+    [time]
+    end = 6.0
+    output_interval = 1.5
+    """)
+
+
+def env():
+    return dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
+
+
+def psph(*args, np_=1, timeout=300):
+    cmd = [sys.executable, "-m", "psph", *map(str, args)]
+    if np_ > 1:
+        mpiexec = shutil.which("mpiexec", path=os.path.dirname(sys.executable)) or "mpiexec"
+        cmd = [mpiexec, "-n", str(np_)] + cmd
+    return subprocess.run(cmd, cwd=ROOT, env=env(), capture_output=True, text=True, timeout=timeout)
+
+
+def run(scene_path, out, overrides=(), restart=False):
+    scene = load_scene(str(scene_path), list(overrides))
+    point = load_restart(out) if restart else None
+    sim = Simulation(scene, Comm(), out_dir=str(out), restart=point)
+    sim.run()
+    return sim
+
+
+def assert_same_final_state(a_dir, b_dir):
+    a, _ = read_snapshot(os.path.join(a_dir, "snapshots.h5"))
+    b, _ = read_snapshot(os.path.join(b_dir, "snapshots.h5"))
+    assert sorted(a) == sorted(b)
+    for name in a:
+        assert np.array_equal(a[name], b[name]), f"{name} differs after restart"
+    steps_a = list_steps(os.path.join(a_dir, "snapshots.h5"))
+    steps_b = list_steps(os.path.join(b_dir, "snapshots.h5"))
+    assert steps_a == steps_b  # same output indices, times, step numbers, all complete
+
+
+@pytest.fixture(scope="module")
+def box(tmp_path_factory):
+    """The scene file, an uninterrupted run and a run stopped after 2 outputs (t = 3 s)."""
+    base = tmp_path_factory.mktemp("restart")
+    scene = base / "box.toml"
+    scene.write_text(BOX)
+    run(scene, base / "full")
+    run(scene, base / "stopped", ["time.end=3.0"])
+    return base, scene
+
+
+def stopped_copy(box, name):
+    base, _ = box
+    target = base / name
+    shutil.copytree(base / "stopped", target)
+    return target
+
+
+def test_snapshots_carry_the_restart_fields(box):
+    base, _ = box
+    fields, attrs = read_snapshot(base / "stopped" / "snapshots.h5")
+    for name in RESTORED_FIELDS:
+        assert name in fields
+    assert len(attrs["dt_limits"]) == 4
+
+
+def test_restart_reaches_the_uninterrupted_state_bitwise(box):
+    base, scene = box
+    out = stopped_copy(box, "serial")
+    sim = run(scene, out, restart=True)
+    assert sim.steps_run > 0
+    assert_same_final_state(base / "full", out)
+    diag = read_diagnostics(out / "diagnostics.csv")
+    full = read_diagnostics(base / "full" / "diagnostics.csv")
+    assert list(diag["step"]) == list(full["step"])  # one row per output, none repeated
+    assert np.array_equal(diag["time"], full["time"])
+
+
+def test_restart_on_two_ranks_reaches_the_same_state(box):
+    base, scene = box
+    out = stopped_copy(box, "two-ranks")
+    result = psph(scene, "--restart", out, "--no-progress", "--no-plot", np_=2)
+    assert result.returncode == 0, result.stderr
+    assert "restart from" in result.stdout and "Step#2" in result.stdout
+    assert_same_final_state(base / "full", out)
+    with h5py.File(out / "snapshots.h5", "r") as f:
+        assert int(f.attrs["ranks"]) == 2
+
+
+@pytest.mark.parametrize("options", [["particles.density=continuity", "stabilisers.delta_sph=0.1"],
+                                     ["stabilisers.shifting=0.5"]], ids=["continuity+delta", "shifting"])
+def test_restart_with_stabilisers_is_bitwise(box, tmp_path, options):
+    """n evolved by the continuity equation (and its rate), shifted positions: all restored."""
+    from psph.errors import SceneError
+    _, scene = box
+    try:
+        load_scene(str(scene), options)
+    except SceneError as exc:
+        pytest.skip(f"this build has no {options[0]}: {exc}")
+    full, part = tmp_path / "full", tmp_path / "part"
+    run(scene, full, options)
+    run(scene, part, options + ["time.end=3.0"])
+    run(scene, part, options, restart=True)
+    assert_same_final_state(full, part)
+
+
+def test_a_two_rank_run_restarts_on_one_rank(box, tmp_path):
+    base, scene = box
+    out = tmp_path / "from-two"
+    result = psph(scene, "--end-time", 3.0, "--out", out, "--no-progress", "--no-plot", np_=2)
+    assert result.returncode == 0, result.stderr
+    run(scene, out, restart=True)
+    assert_same_final_state(base / "full", out)
+
+
+def test_restart_of_a_conduction_only_run(tmp_path):
+    scene = "solid-conduction"
+    coarse = ["particles.dx=0.01", "time.end=6.0", "time.output_interval=2.0"]
+    full, part = tmp_path / "full", tmp_path / "part"
+    run(scene, full, coarse)
+    run(scene, part, coarse[:1] + ["time.end=2.0", "time.output_interval=2.0"])
+    run(scene, part, coarse, restart=True)
+    assert_same_final_state(full, part)
+
+
+def test_an_interrupted_step_is_skipped_by_reading_and_by_restart(box):
+    base, scene = box
+    out = stopped_copy(box, "interrupted")
+    h5 = out / "snapshots.h5"
+    with h5py.File(h5, "a") as f:      # Step#2 as a write cut short leaves it: no `complete`
+        del f["Step#2"].attrs["complete"]
+    _, attrs = read_snapshot(h5)
+    assert attrs["index"] == 1
+    point = load_restart(out)
+    assert (point.index, point.time) == (1, 1.5)
+    run(scene, out, restart=True)
+    assert_same_final_state(base / "full", out)
+
+
+def test_a_damaged_file_is_a_clear_error_naming_it(box, tmp_path):
+    base, scene = box
+    missing = tmp_path / "nothing-here"
+    with pytest.raises(InputError, match="nothing-here/snapshots.h5: no such snapshot file"):
+        load_restart(missing)
+    truncated = stopped_copy(box, "truncated")
+    h5 = truncated / "snapshots.h5"
+    with open(h5, "r+b") as f:
+        f.truncate(os.path.getsize(h5) // 2)
+    with pytest.raises(InputError, match=str(h5)):
+        load_restart(truncated)
+    garbage = stopped_copy(box, "garbage")
+    (garbage / "snapshots.h5").write_bytes(b"not an HDF5 file at all" * 100)
+    with pytest.raises(InputError, match="not an HDF5 file"):
+        load_restart(garbage)
+    # on the command line: exit 2, one line naming the file, no traceback
+    result = psph(scene, "--restart", truncated, "--no-progress", "--no-plot")
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.startswith("psph: error: ") and str(h5) in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_restart_with_a_different_scene_is_refused(box):
+    out = stopped_copy(box, "other-scene")
+    with pytest.raises(InputError, match="particles but this scene makes"):
+        run(box[1], out, ["particles.dx=0.025"], restart=True)
+
+
+# ---------------------------------------------------------------- crash-safe appends
+
+CRASHING_WRITER = textwrap.dedent("""\
+    import os, sys
+    import numpy as np
+    from psph.io import restart
+    path, crash_after = sys.argv[1], int(sys.argv[2])
+    n = 5000
+    fields = {k: np.linspace(0.0, 1.0, n) + i for i, k in enumerate(("x", "y", "vx", "vy", "T"))}
+    fields["id"] = np.arange(n)
+    writer = restart.SafeSnapshotWriter(path, None, 'name = "crash"', "test")
+    writer.write(0, 0.0, 0, fields)
+    writer.write(1, 1.0, 10, fields)
+    print("two steps written", flush=True)
+    sys.stdout.flush()
+    with open(path + ".before", "wb") as copy, open(path, "rb") as f:
+        copy.write(f.read())
+    # die in the middle of the third append, after `crash_after` overwrites of old bytes:
+    # that is when HDF5 rewrites the file's metadata in place
+    original = restart._JournaledFile.write
+    count = [0]
+    def write(self, data):
+        position = self.tell()
+        result = original(self, data)
+        if position < self._journal.old_size:
+            count[0] += 1
+            if count[0] >= crash_after:
+                os._exit(9)
+        return result
+    restart._JournaledFile.write = write
+    writer.write(2, 2.0, 20, fields)
+    print("not interrupted", flush=True)
+    """)
+
+
+@pytest.mark.parametrize("crash_after", [1, 3])
+def test_a_write_killed_while_rewriting_metadata_is_undone(tmp_path, crash_after):
+    script = tmp_path / "writer.py"
+    script.write_text(CRASHING_WRITER)
+    h5 = tmp_path / "snapshots.h5"
+    result = subprocess.run([sys.executable, str(script), str(h5), str(crash_after)], env=env(),
+                            capture_output=True, text=True, timeout=120)
+    assert "two steps written" in result.stdout, result.stderr
+    if result.returncode == 0:   # HDF5 rewrote fewer old bytes than that: nothing to undo
+        assert "not interrupted" in result.stdout
+        return
+    assert result.returncode == 9, result.stderr
+    assert os.path.exists(journal_path(h5))
+    assert recover_snapshot_file(h5)
+    assert not os.path.exists(journal_path(h5))
+    # exactly the file as it was before the interrupted append, so it opens with both steps
+    assert h5.read_bytes() == (tmp_path / "snapshots.h5.before").read_bytes()
+    assert [s[0] for s in list_steps(h5) if s[3]] == [0, 1]
+    fields, attrs = read_snapshot(h5)
+    assert attrs["index"] == 1 and np.array_equal(fields["id"], np.arange(5000))
+
+
+def test_a_stale_journal_does_not_touch_a_new_file(tmp_path):
+    from psph.io.restart import SafeSnapshotWriter
+    h5 = tmp_path / "snapshots.h5"
+    writer = SafeSnapshotWriter(h5, None, 'name = "x"', "test")
+    writer.write(0, 0.0, 0, {"id": np.arange(10), "x": np.zeros(10)})
+    Path(journal_path(h5)).write_bytes(b"PSPH-UNDO-1\n" + b"\0" * 24)  # left by some other file
+    assert not recover_snapshot_file(h5)
+    assert read_snapshot(h5)[1]["index"] == 0
+
+
+# ---------------------------------------------------------------- XDMF index
+
+def test_every_run_writes_an_xdmf_index_of_its_snapshots(box):
+    base, _ = box
+    out = base / "full"
+    xdmf = out / "snapshots.xdmf"
+    assert xdmf.is_file()
+    root = ET.parse(xdmf).getroot()
+    grids = root.findall("./Domain/Grid/Grid")
+    complete = [s for s in list_steps(out / "snapshots.h5") if s[3]]
+    assert len(grids) == len(complete)
+    with h5py.File(out / "snapshots.h5", "r") as f:
+        for grid, (index, time, _, _) in zip(grids, complete):
+            assert float(grid.find("Time").get("Value")) == time
+            items = grid.findall(".//DataItem")
+            names = {a.get("Name") for a in grid.findall("Attribute")}
+            assert {"T", "p", "rho", "vx", "vy", "U", "m", "id", "kind"} <= names
+            for item in items:
+                file_name, _, dataset = item.text.strip().partition(":")
+                assert (out / file_name).is_file()
+                assert dataset in f, dataset
+                assert item.get("Dimensions") == " ".join(map(str, f[dataset].shape))
+            n = int(grid.find("Topology").get("NumberOfElements"))
+            assert n == f[f"Step#{index}/x"].shape[0]
