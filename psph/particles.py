@@ -5,7 +5,7 @@ FLUID, WALL, BODY = 0, 1, 2
 KIND_NAMES = {FLUID: "fluid", WALL: "wall", BODY: "body"}
 
 FLOAT_FIELDS = ("x", "y", "vx", "vy", "ax", "ay", "m", "n", "rho", "p", "T", "U", "dUdt",
-                "cp", "kappa", "mu", "rho0", "wall_vx", "wall_vy")
+                "dndt", "cp", "kappa", "mu", "rho0", "wall_vx", "wall_vy")
 INT_FIELDS = {"id": np.int64, "kind": np.int32}
 ALL_FIELDS = tuple(INT_FIELDS) + FLOAT_FIELDS
 # Fields that describe a particle between steps; the rest are recomputed every step.
@@ -51,3 +51,51 @@ class Particles:
 
     def fields(self, names, index=slice(None)) -> dict:
         return {f: self.arrays[f][index] for f in names}
+
+
+class GrowingBuffers:
+    """`count` reusable work arrays that grow by a margin and never shrink: per-step scratch
+    space without per-step allocation. views(n) gives the first n entries of each."""
+
+    MARGIN = 1.25
+
+    def __init__(self, count: int, dtype=np.float64):
+        self.count, self.dtype = count, dtype
+        self.arrays = tuple(np.empty(0, dtype) for _ in range(count))
+
+    def views(self, n: int, keep: int = 0) -> tuple:
+        """The first n entries of each array; growing keeps the first `keep` entries."""
+        if len(self.arrays[0]) < n:
+            size = int(n * self.MARGIN) + 64
+            grown = tuple(np.empty(size, self.dtype) for _ in range(self.count))
+            for new, old in zip(grown, self.arrays):
+                new[:keep] = old[:keep]
+            self.arrays = grown
+        return tuple(a[:n] for a in self.arrays)
+
+
+class ParticleStore:
+    """The storage behind a rank's local particles: one array per field with room to spare,
+    reused step after step (Particles over its first n rows are views). reserve(n) makes room
+    for n rows, dropping the old contents if it has to grow; nothing else ever reallocates."""
+
+    MARGIN = 1.15
+
+    def __init__(self):
+        self.arrays = {f: np.empty(0, dtype_of(f)) for f in ALL_FIELDS}
+
+    @property
+    def capacity(self) -> int:
+        return len(self.arrays["id"])
+
+    def reserve(self, n: int):
+        if n > self.capacity:
+            size = int(n * self.MARGIN) + 64
+            self.arrays = {f: np.empty(size, dtype_of(f)) for f in ALL_FIELDS}
+
+    def view(self, n: int) -> Particles:
+        return Particles({f: a[:n] for f, a in self.arrays.items()})
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in self.arrays.values())

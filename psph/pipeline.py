@@ -8,16 +8,19 @@ Only the stages a scene calls for are in its pipeline:
   motion off   -> no density update, EOS, wall pressure, momentum, drift (positions are fixed);
   no heat      -> no temperature update and no conduction;
   no boundary  -> no wall-pressure stage.
+  continuity   -> "continuity[+delta_sph]" in place of "density" (particles.density, stabilisers.delta_sph);
+  shifting     -> a "shifting" stage after the last kick (stabilisers.shifting > 0).
 """
 import math
 import time
 
 import numpy as np
 
-from psph.particles import ALL_FIELDS, FLUID, PERSISTENT
-from psph.physics import boundaries, conduction, density, eos, integrate, momentum, rates
-from psph.sph.kernels import lattice_laplacian_ratio
+from psph.particles import ALL_FIELDS, FLUID, PERSISTENT, GrowingBuffers
+from psph.physics import boundaries, conduction, density, eos, integrate, momentum, rates, stabilisers
+from psph.sph.kernels import KERNELS, kernel_w, lattice_laplacian_ratio, normalisation
 from psph import timestep
+from psph.physics import buoyancy
 
 DERIVED = frozenset(ALL_FIELDS) - frozenset(PERSISTENT)
 
@@ -32,7 +35,7 @@ class State:
         self.nb = None
         self.kp = kernel_params
         self.law, self.par = law, law_par
-        self.gravity = tuple(float(g) for g in scene["physics"]["gravity"])
+        self.gravity = buoyancy.uniform_gravity(scene)  # none when a Boussinesq force absorbs it
         self.h = layout.h
         self.t = 0.0
         self.step = 0
@@ -85,6 +88,56 @@ class Density(Stage):
         density.mass_density(s.i0, s.i1, s.P["m"], s.P["n"], s.P["rho"])
 
 
+class ContinuityDensity(Stage):
+    """particles.density = "continuity": dn/dt = sum (v_i - v_j).grad W (+ delta-SPH diffusion).
+
+    In a step it runs where Density would, after the drift and the cell-list rebuild: the rate at
+    the drifted positions with the half-step velocities, then the second half kick of n (the first
+    is in Kick, with this same rate from the step before), so the EOS sees n at the new time, as it
+    would with summation. In the setup (kick=False) it only evaluates the first rate. Boundary n is
+    the wall condition's, from the previous wall_pressure stage (lagged, in the diffusion term only).
+    """
+
+    def __init__(self, diffusion: float, kick: bool):
+        self.diffusion, self.kick = diffusion, kick  # diffusion = 2 delta h c0
+        self.name = "continuity" + ("+delta_sph" if diffusion > 0 else "")
+        self.halo_reads = ("x", "y", "vx", "vy") + (("n",) if diffusion > 0 else ())
+        self.writes = ("dndt", "n", "rho") if kick else ("dndt",)
+
+    def run(self, s):
+        P = s.P
+        density.number_density_rate(s.i0, s.i1, s.nb, s.kp, self.diffusion, P["kind"], P["x"], P["y"],
+                                    P["vx"], P["vy"], P["n"], P["dndt"])
+        if self.kick:
+            integrate.kick_number_density(s.i0, s.i1, P["kind"], 0.5 * s.dt, P["n"], P["dndt"])
+            density.mass_density(s.i0, s.i1, P["m"], P["n"], P["rho"])
+
+
+class Shifting(Stage):
+    """Particle shifting (psph.physics.stabilisers), the last position change of a step.
+
+    It runs after the step's rates and kick, before the blow-up check: the cell list is the one
+    built for exactly these positions (nothing moved since Neighbours), so the gather is complete;
+    every rate of the step saw the unshifted positions; the next step's Neighbours rebuilds the
+    cells and halo from the shifted ones, and the blow-up check sees them.
+    """
+    name = "shifting"
+    halo_reads = ("x", "y", "n")
+    writes = ("x", "y")
+
+    def __init__(self, coefficient: float, w_dx: float, max_shift: float, extent):
+        self.coefficient, self.w_dx, self.max_shift = coefficient, w_dx, max_shift  # coefficient = A h^2
+        self.extent = tuple(float(e) for e in extent)
+        self.largest = 0.0  # largest shift of the last call on this rank
+
+    def run(self, s):
+        P = s.P
+        self.largest = stabilisers.shift_positions(s.i0, s.i1, s.nb, s.kp, self.coefficient,
+                                                   stabilisers.ANTI_CLUMPING, self.w_dx, self.max_shift,
+                                                   self.extent, P["kind"], P["x"], P["y"], P["m"], P["n"],
+                                                   P["rho0"])
+
+
 class Temperature(Stage):
     name = "temperature"
     writes = ("T",)
@@ -125,22 +178,41 @@ class Rates(Stage):
         self.halo_reads = tuple(dict.fromkeys((self.halo_reads_momentum if motion else ()) +
                                               (self.halo_reads_conduction if heat else ())))
         self.writes = (("ax", "ay") if motion else ()) + (("dUdt",) if heat else ())
+        self.scratch = GrowingBuffers(3)     # 1/n^2 and the velocity neighbours see, per local particle
 
     def run(self, s):
         P = s.P
+        inv_n2, seen_vx, seen_vy = self.scratch.views(len(P))
         rates.interaction_rates(s.i0, s.i1, s.nb, s.kp, self.motion, self.heat, s.conduction_scale, s.gravity,
                                 self.viscous,
                                 P["kind"], P["x"], P["y"], P["vx"], P["vy"], P["wall_vx"], P["wall_vy"],
-                                P["m"], P["n"], P["p"], P["mu"], P["T"], P["kappa"], P["ax"], P["ay"], P["dUdt"])
+                                P["m"], P["n"], P["p"], P["mu"], P["T"], P["kappa"], P["ax"], P["ay"], P["dUdt"],
+                                inv_n2, seen_vx, seen_vy)
+
+
+class Buoyancy(Stage):
+    """The Boussinesq body force -beta (T - T0) g (psph.physics.buoyancy), after the rates pass."""
+    name = "boussinesq"
+    writes = ("ax", "ay")
+
+    def __init__(self, beta: float, T0: float, gravity: tuple):
+        self.beta, self.T0, self.gravity = beta, T0, gravity
+
+    def run(self, s):
+        P = s.P
+        buoyancy.boussinesq_acceleration(s.i0, s.i1, P["kind"], self.beta, self.T0, self.gravity, P["T"],
+                                         P["ax"], P["ay"])
 
 
 class Kick(Stage):
-    """Half a leapfrog kick of velocity (motion) and internal energy (heat)."""
+    """Half a leapfrog kick of velocity (motion), internal energy (heat) and, with continuity
+    density, number density (number_density: the first kick only, see ContinuityDensity)."""
     name = "kick"
 
-    def __init__(self, motion: bool, heat: bool):
-        self.motion, self.heat = motion, heat
-        self.writes = (("vx", "vy") if motion else ()) + (("U",) if heat else ())
+    def __init__(self, motion: bool, heat: bool, number_density: bool = False):
+        self.motion, self.heat, self.number_density = motion, heat, number_density
+        self.writes = (("vx", "vy") if motion else ()) + (("U",) if heat else ()) + \
+            (("n",) if number_density else ())
 
     def run(self, s):
         P = s.P
@@ -148,6 +220,8 @@ class Kick(Stage):
             integrate.kick_velocity(s.i0, s.i1, P["kind"], 0.5 * s.dt, P["vx"], P["vy"], P["ax"], P["ay"])
         if self.heat:
             integrate.kick_energy(s.i0, s.i1, P["kind"], 0.5 * s.dt, P["U"], P["dUdt"])
+        if self.number_density:
+            integrate.kick_number_density(s.i0, s.i1, P["kind"], 0.5 * s.dt, P["n"], P["dndt"])
 
 
 class Drift(Stage):
@@ -254,6 +328,34 @@ def scene_physics(scene, layout):
                 gravity=any(g != 0 for g in scene["physics"]["gravity"]))
 
 
+def reference_sound_speed(scene, layout) -> float:
+    """c0 of the delta-SPH term: the largest sound speed of fluid at rest density over the initial
+    temperatures (c0 itself for the Morris and Tait laws). A scene constant: the same on every rank."""
+    law, par = eos.law_parameters(scene["eos"])
+    P = layout.particles
+    fluid = P["kind"] == FLUID
+    temperatures = (float(P["T"].min()), float(P["T"].max()))
+    return max(eos.reference_sound_speed(law, par, float(rho0), T)
+               for rho0 in np.unique(P["rho0"][fluid]) for T in temperatures)
+
+
+def stabiliser_stages(scene, layout, motion):
+    """(density stage of a step, its setup rate stage or None, shifting stage or None) a scene asks for."""
+    stab = scene.get("stabilisers", {})
+    continuity = motion and scene["particles"].get("density", "summation") == "continuity"
+    delta, shifting = float(stab.get("delta_sph", 0.0)), float(stab.get("shifting", 0.0))
+    h = layout.h
+    diffusion = 2.0 * delta * h * reference_sound_speed(scene, layout) if continuity and delta > 0 else 0.0
+    density_step = ContinuityDensity(diffusion, kick=True) if continuity else Density()
+    density_setup = ContinuityDensity(diffusion, kick=False) if continuity else None
+    shift = None
+    if motion and shifting > 0:
+        kernel = KERNELS[scene["particles"]["kernel"]]
+        w_dx = float(kernel_w(kernel, layout.dx / h, normalisation(kernel, 2, h)))
+        shift = Shifting(shifting * h * h, w_dx, stabilisers.MAX_SHIFT * layout.dx, layout.extent)
+    return density_step, density_setup, shift
+
+
 def build_pipeline(scene, layout, domain) -> Pipeline:
     ph = scene_physics(scene, layout)
     motion, heat = ph["motion"], ph["heat"]
@@ -264,16 +366,21 @@ def build_pipeline(scene, layout, domain) -> Pipeline:
             rate_stages += [WallBoundary()]
     if motion or heat:
         rate_stages += [Rates(motion, heat, ph["viscous"])]
+    if motion and buoyancy.parameters(scene) is not None:
+        rate_stages += [Buoyancy(*buoyancy.parameters(scene))]
     P = layout.particles
     fluid = P["kind"] == FLUID
     nu_max = float((P["mu"][fluid] / P["rho0"][fluid]).max(initial=0.0))
     T_range = (float(P["T"].min()), float(P["T"].max()))
     tstep = TimeStep(scene, motion, heat, ph["viscous"], nu_max, T_range)
     temperature = [Temperature()] if ph["temperature"] else []
-    setup = [Neighbours(), Density()] + temperature + rate_stages + [tstep]
+    density_step, density_setup, shift = stabiliser_stages(scene, layout, motion)
+    continuity = density_setup is not None
+    setup = [Neighbours(), Density()] + temperature + rate_stages + ([density_setup] if continuity else []) + [tstep]
     kick = Kick(motion, heat)
     if motion:
-        step = [kick, Drift(), Neighbours(), Density()] + (temperature if heat else []) + rate_stages + [kick, tstep]
+        step = ([Kick(motion, heat, number_density=continuity), Drift(), Neighbours(), density_step] +
+                (temperature if heat else []) + rate_stages + [kick] + ([shift] if shift else []) + [tstep])
     else:
         step = [kick] + temperature + rate_stages + [kick, tstep]
     return Pipeline(setup, step, domain)

@@ -29,6 +29,14 @@ def kick_energy(i0, i1, kind, dt_half, U, dUdt):
 
 
 @njit(cache=True)
+def kick_number_density(i0, i1, kind, dt_half, n, dndt):
+    """particles.density = "continuity": n integrated like U (boundary n comes from the wall condition)."""
+    for i in range(i0, i1):
+        if kind[i] == 0:
+            n[i] += dt_half * dndt[i]
+
+
+@njit(cache=True)
 def drift(i0, i1, kind, dt, x, y, vx, vy):
     for i in range(i0, i1):
         if kind[i] == 0:

@@ -14,6 +14,8 @@ Shape of the validated dict (keys in schema order):
   * walls.<side>.kappa and bodies[i].kappa are None when absent (a perfect
     reservoir, see psph.physics.conduction); time.output_interval defaults to time.end / 10.
 A value of None in the input counts as absent, so validate(validate(x)) == validate(x).
+With flow.rayleigh set, validate first derives material.mu, physics.gravity and [eos] (or
+physics.boussinesq) from the [flow] table (psph.scene.derive); the flow keys are None otherwise.
 """
 from __future__ import annotations
 
@@ -117,6 +119,9 @@ SCHEMA = table({
         "dx": field("number", "initial particle spacing", 0.02, "m", gt=0.0),
         "h_over_dx": field("number", "smoothing length h / dx", 1.3, ge=1.0, le=2.5),
         "kernel": field("str", "smoothing kernel", "cubic", choices=("cubic", "wendland")),
+        "density": field("str", "how n (and rho = m n) is found: 'summation' n = sum W, or 'continuity' "
+                         "dn/dt = sum (v_i - v_j).grad W integrated in time (needed by stabilisers.delta_sph)",
+                         "summation", choices=("summation", "continuity")),
     }, "particle resolution"),
     "material": table(MATERIAL, "properties of the material (fluid or solid) particles"),
     "initial": table({
@@ -143,15 +148,27 @@ SCHEMA = table({
         "p_background": field("number", "background pressure", units="Pa"),
         "c0_sq": field("number", "energy-EOS constant c0^2 in p = c0^2 T (rho/rho0)^gamma",
                        units="Pa/degC", gt=0.0),
+        "beta": field("number", "volumetric thermal expansion coefficient of the expansion law "
+                      "p = c0^2 (rho - rho0 (1 - beta (T - T0))) + p_background", units="1/degC", ge=0.0),
+        "T0": temperature("reference temperature of the expansion law (rho = rho0 at p = p_background)"),
     }, "equation of state", select="law", variants={
         "morris": {"c0": REQUIRED, "p_background": 0.0},
         "tait": {"c0": REQUIRED, "gamma": 7.0, "p_background": 0.0},
         "energy": {"c0_sq": REQUIRED, "gamma": REQUIRED},
+        "expansion": {"c0": REQUIRED, "beta": REQUIRED, "T0": REQUIRED, "p_background": 0.0},
     }),
     "physics": table({
         "motion": field("bool", "move particles (false = pure conduction)", True),
         "conduction": field("bool", "conduct heat", True),
         "gravity": field("vec2", "gravitational acceleration", [0.0, 0.0], "m/s^2"),
+        "boussinesq": table({
+            "beta": field("number", "expansion coefficient of the Boussinesq body force -beta (T - T0) g per "
+                          "unit mass (0 = off); the density stays rho0, so use a temperature-free EOS",
+                          0.0, "1/degC", ge=0.0),
+            "T0": temperature("reference temperature of the Boussinesq force", default_from="initial.T"),
+            "hydrostatic": field("bool", "also apply the uniform gravity (false: rho0 g is absorbed into the "
+                                 "pressure, which is then relative to hydrostatic)", False),
+        }, "Boussinesq buoyancy: constant density, body force rho0 beta (T - T0) g (psph.physics.buoyancy)"),
     }, "which physics run"),
     "time": table({
         "end": field("number", "end time", units="s", gt=0.0),
@@ -164,10 +181,34 @@ SCHEMA = table({
         "conduction": field("number", "conduction time-step constant (eq. 4)", 0.25, gt=0.0),
         "max_steps": field("int", "step limit (0 = none)", 0, ge=0),
     }, "time stepping"),
+    "stabilisers": table({
+        "delta_sph": field("number", "delta-SPH density diffusion delta (Molteni-Colagrossi form; typical 0.1; "
+                           "0 = off; needs particles.density = 'continuity')", 0.0, ge=0.0, le=1.0),
+        "shifting": field("number", "particle shifting dr = -A h^2 grad C per step, this A (Lind et al. 2012; "
+                          "0 = off; summation density only; 0.5 cures the tension tank but stirs calm flows)",
+                          0.0, ge=0.0, le=5.0),
+    }, "cures for the tensile instability and density noise (each runs only when set)"),
     "checks": table({
         "density_band": field("vec2", "allowed rho/rho0 band on fluid particles; outside = blow-up",
                               [0.5, 2.0], gt=0.0),
     }, "blow-up detection"),
+    "flow": table({
+        "rayleigh": field("number", "Rayleigh number g beta dT L^3 / (nu alpha), L = domain width, dT = side-wall "
+                          "difference; when set, material.mu, physics.gravity and [eos] (or physics.boussinesq) "
+                          "are derived from [flow] (psph.scene.derive)", gt=0.0, optional=True),
+        "prandtl": field("number", "Prandtl number nu / alpha (default 0.71)", gt=0.0, optional=True),
+        "buoyancy": field("str", "where buoyancy comes from: 'expansion' (the EOS; gravity acts on the real "
+                          "density) or 'boussinesq' (constant density plus body force) (default 'expansion')",
+                          choices=("expansion", "boussinesq"), optional=True),
+        "expansion": field("number", "beta dT, the relative density difference of hot and cold fluid "
+                           "(default 0.05)", gt=0.0, lt=1.0, optional=True),
+        "mach": field("number", "Mach number of the estimated peak speed 0.25 sqrt(Ra Pr) alpha/L (default 0.1)",
+                      gt=0.0, optional=True),
+        "compression": field("number", "largest density change by the fluid's weight (or buoyancy head), "
+                             "w H / c0^2 (default 0.05)", gt=0.0, lt=1.0, optional=True),
+        "c0": field("number", "sound speed (absent: derived from mach and compression)", units="m/s", gt=0.0,
+                    optional=True),
+    }, "natural convection parametrised by Ra and Pr (only with flow.rayleigh)"),
 }, "scene")
 
 
@@ -363,7 +404,42 @@ def _check_density_band(scene):
         raise SceneError("checks.density_band", f"lower bound must be < upper bound (got [{lower!r}, {upper!r}])")
 
 
-CROSS_CHECKS = (_check_dx, _check_boxes, _check_open_walls, _check_density_band)
+def _check_stabilisers(scene):
+    stab = scene["stabilisers"]
+    if stab["delta_sph"] > 0 and scene["particles"]["density"] != "continuity":
+        raise SceneError("stabilisers.delta_sph", (
+            "density diffusion is a term of the continuity equation; set particles.density = \"continuity\" "
+            "(or stabilisers.delta_sph = 0)"))
+    if stab["shifting"] > 0 and scene["particles"]["density"] == "continuity":
+        raise SceneError("stabilisers.shifting", (
+            "works with particles.density = \"summation\" only (a shifted particle's integrated n would "
+            "describe where it was); set particles.density = \"summation\" or stabilisers.shifting = 0"))
+    for key in ("delta_sph", "shifting"):
+        if stab[key] > 0 and not scene["physics"]["motion"]:
+            raise SceneError(f"stabilisers.{key}", (
+                "acts only on moving particles; set physics.motion = true or stabilisers." + key + " = 0"))
+
+
+CROSS_CHECKS = (_check_dx, _check_boxes, _check_open_walls, _check_density_band, _check_stabilisers)
+
+
+def _check_boussinesq(scene):
+    if scene["physics"]["boussinesq"]["beta"] > 0 and scene["eos"]["law"] in ("energy", "expansion"):
+        raise SceneError("physics.boussinesq.beta", (
+            f"the eos law {scene['eos']['law']!r} already makes buoyancy from temperature; use eos.law = "
+            "'morris' (or 'tait') with the Boussinesq force, or set physics.boussinesq.beta = 0"))
+
+
+def _check_flow(scene):
+    flow = scene["flow"]
+    if flow["rayleigh"] is None:
+        for key, value in flow.items():
+            if value is not None:
+                raise SceneError(f"flow.{key}", "used only with flow.rayleigh (the natural-convection "
+                                 "parametrisation); set flow.rayleigh or remove it")
+
+
+CROSS_CHECKS += (_check_boussinesq, _check_flow)
 
 
 def validate(raw: dict) -> dict:
@@ -371,7 +447,8 @@ def validate(raw: dict) -> dict:
     defaults filled (structure: see module docstring). Raises SceneError."""
     if not isinstance(raw, dict):
         raise SceneError("", f"a scene must be a table of keys, got {_describe(raw)}")
-    scene = _table(SCHEMA, raw, "")
+    from .derive import derive_flow   # flow.rayleigh -> material.mu, gravity, eos (it uses this module)
+    scene = _table(SCHEMA, derive_flow(raw), "")
     for check in CROSS_CHECKS:
         check(scene)
     return scene

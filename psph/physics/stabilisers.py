@@ -1,0 +1,107 @@
+"""Stabilisers a scene can ask for ([stabilisers]); each runs only when its key is set.
+
+Both are per-particle gather sums in the neighbour order of psph.sph.neighbours, so they give
+the same bits on any number of ranks, like every other pair pass.
+
+delta-SPH density diffusion (Molteni & Colagrossi 2009, the form Antuono et al. 2010 build on),
+a term of the continuity equation (particles.density = "continuity", psph.physics.density):
+    D_i = delta h c0 sum_j psi_ij . grad_i W_ij V_j,   psi_ij = 2 (n_j - n_i) r_ji / |r_ij|^2,  V_j = 1/n_j
+on the number density. This is the simple Molteni form, without Antuono's renormalised-gradient
+correction: that correction matters where the density at rest has curvature (Tait hydrostatics)
+or at a free surface, neither of which the closed, Morris-law tanks here have. With
+grad_i W_ij = r_ij F_ij (F = W'/r < 0), r_ji . grad_i W_ij / |r_ij|^2 = -F_ij, so a pair adds
+2 delta h c0 (n_j - n_i) (-F_ij) / n_j: a diffusion of n that damps its particle-scale noise.
+
+Particle shifting (Xu et al. 2009; Lind et al. 2012), at the end of a step (psph.pipeline.Shifting):
+    dr_i = -A h^2 grad C_i,   grad C_i = sum_j V_j (1 + R (W_ij / W(dx))^4) grad_i W_ij
+with V_j = 1/n_j for fluid and the lattice volume m_j/rho0_j = 1/n0 for boundary particles (their n
+is the wall condition's and says nothing about where they sit: with it, a compressed bottom layer
+was pushed off the wall). It moves each fluid particle down its concentration gradient, towards
+the holes a clump leaves. Lind's anti-clumping factor is a parameter, R = ANTI_CLUMPING = 0 here:
+R = 0.2 measured worse in the tension tank (it biases grad C wherever the fluid is compressed,
+so a hydrostatic tank with positive pressure got a spurious flow of rms 0.23 m/s instead of
+0.07). The shift is capped at MAX_SHIFT dx, applied to fluid particles only, and never carries
+one out of the material region (walls and bodies are in the sum, so next to them grad C is that
+of a full kernel and does not point out of the fluid). Velocities are not corrected.
+A is per step, so the shifting per unit time grows as dt shrinks.
+Summation density only: n then follows the shifted positions by construction (with continuity
+density the shifted particles' n goes stale; the tension tank blew up with every variant tried).
+No free-surface treatment: at a free surface grad C would push surface particles out of the
+fluid; the closed tanks this is for have none.
+"""
+import numpy as np
+from numba import njit
+
+from psph.sph.kernels import kernel_f, kernel_w
+from psph.sph.neighbours import neighbour_segment
+
+ANTI_CLUMPING = 0.0      # R of Lind et al. (2012), who use 0.2 (see above)
+MAX_SHIFT = 0.05         # cap of one shift, in units of dx
+
+
+@njit(cache=True)
+def density_diffusion_pair(coefficient, F, n_i, n_j):
+    """One pair's delta-SPH term of dn_i/dt; coefficient = 2 delta h c0."""
+    return coefficient * (n_j - n_i) * (-F) / n_j
+
+
+@njit(cache=True)
+def shift_positions(i0, i1, nb, kp, coefficient, anti_clumping, w_dx, max_shift, extent, kind, x, y, m, n, rho0):
+    """Shift owned fluid particles by -coefficient * grad C (coefficient = A h^2), every shift
+    computed from the unshifted positions before any is applied. Returns the largest shift."""
+    kernel, h, sigma, support2 = kp
+    inv_h = 1.0 / h
+    inv_w_dx = 1.0 / w_dx
+    Lx, Ly = extent
+    count = i1 - i0
+    sx = np.zeros(count)
+    sy = np.zeros(count)
+    largest = 0.0
+    for i in range(i0, i1):
+        if kind[i] != 0:
+            continue
+        gx = 0.0
+        gy = 0.0
+        for s in range(3):
+            a, b = neighbour_segment(nb, i, s)
+            for j in range(a, b):
+                if j == i:
+                    continue
+                dx = x[i] - x[j]
+                dy = y[i] - y[j]
+                r2 = dx * dx + dy * dy
+                if r2 >= support2:
+                    continue
+                q = (r2 ** 0.5) * inv_h
+                F = kernel_f(kernel, q, sigma, h)
+                ratio = kernel_w(kernel, q, sigma) * inv_w_dx
+                ratio2 = ratio * ratio
+                # V_j: a fluid particle's 1/n; a boundary one keeps its lattice volume m/rho0 = 1/n0
+                # (its n is the wall condition's, which says nothing about where it sits)
+                volume = 1.0 / n[j] if kind[j] == 0 else m[j] / rho0[j]
+                weight = (1.0 + anti_clumping * ratio2 * ratio2) * F * volume
+                gx += weight * dx
+                gy += weight * dy
+        ddx = -coefficient * gx
+        ddy = -coefficient * gy
+        length = (ddx * ddx + ddy * ddy) ** 0.5
+        if length > max_shift:
+            scale = max_shift / length
+            ddx *= scale
+            ddy *= scale
+            length = max_shift
+        # never into a wall: the walls lie outside the material region [0, Lx] x [0, Ly]
+        if x[i] + ddx < 0.0 or x[i] + ddx > Lx:
+            ddx = 0.0
+        if y[i] + ddy < 0.0 or y[i] + ddy > Ly:
+            ddy = 0.0
+        k = i - i0
+        sx[k] = ddx
+        sy[k] = ddy
+        if length > largest:
+            largest = length
+    for i in range(i0, i1):
+        k = i - i0
+        x[i] += sx[k]
+        y[i] += sy[k]
+    return largest
