@@ -20,7 +20,7 @@ from psph.particles import ALL_FIELDS, FLUID, PERSISTENT, GrowingBuffers
 from psph.physics import boundaries, conduction, density, eos, integrate, momentum, rates, stabilisers
 from psph.sph.kernels import KERNELS, kernel_w, lattice_laplacian_ratio, normalisation
 from psph import timestep
-from psph.physics import buoyancy
+from psph.physics import buoyancy, relaxation
 
 DERIVED = frozenset(ALL_FIELDS) - frozenset(PERSISTENT)
 
@@ -204,6 +204,62 @@ class Buoyancy(Stage):
                                          P["ax"], P["ay"])
 
 
+class HydrostaticReference(Stage):
+    """physics.hydrostatic_reference (psph.physics.relaxation): the momentum pass sees p - p_h.
+
+    `subtract` runs just before the rates pass (after the wall condition, which needs the
+    absolute p); the restoring stage right after it adds p_h back and the exact -rho_ref g / rho
+    that the pair sum of p_h would have given, so every other reader sees the absolute pressure.
+    """
+
+    def __init__(self, subtract: bool, p_c: float, rho_ref: float, gravity: tuple, centre: tuple):
+        self.subtract = subtract
+        self.p_c, self.rho_ref, self.gravity, self.centre = p_c, rho_ref, gravity, centre
+        self.name = "hydrostatic_reference" if subtract else "hydrostatic_restore"
+        self.writes = ("p",) if subtract else ("p", "ax", "ay")
+
+    def run(self, s):
+        P = s.P
+        relaxation.shift_pressure(s.i0, s.i1, -1.0 if self.subtract else 1.0, self.p_c, self.rho_ref,
+                                  self.gravity, self.centre, P["x"], P["y"], P["p"])
+        if not self.subtract:
+            relaxation.restore_hydrostatic_gradient(s.i0, s.i1, P["kind"], self.rho_ref, self.gravity,
+                                                    P["rho"], P["ax"], P["ay"])
+
+
+def hydrostatic_reference_stages(scene, layout, motion):
+    """(subtract, restore) stages when the scene asks for physics.hydrostatic_reference, else None."""
+    if not (motion and scene["physics"].get("hydrostatic_reference", False)):
+        return None
+    law, par = eos.law_parameters(scene["eos"])
+    rho_ref = float(scene["material"]["rho0"])
+    p_c = float(eos.pressure_of(law, par, rho_ref, rho_ref, float(scene["initial"]["T"])))
+    g = buoyancy.uniform_gravity(scene)
+    centre = tuple(0.5 * float(e) for e in layout.extent)
+    return (HydrostaticReference(True, p_c, rho_ref, g, centre),
+            HydrostaticReference(False, p_c, rho_ref, g, centre))
+
+
+class VelocityDamping(Stage):
+    """Settling before t = 0 (initial.settle_time): v *= exp(-dt / tau) after each step's kicks."""
+    name = "settle_damping"
+    writes = ("vx", "vy")
+
+    def __init__(self, tau: float):
+        self.tau = tau
+
+    def run(self, s):
+        relaxation.damp_velocity(s.i0, s.i1, s.P["kind"], math.exp(-s.dt / self.tau), s.P["vx"], s.P["vy"])
+
+
+def build_settle_pipeline(scene, layout, domain) -> "Pipeline":
+    """The scene's pipeline with heat off and velocity damping before the blow-up check."""
+    quiet = dict(scene, physics=dict(scene["physics"], conduction=False))
+    pipe = build_pipeline(quiet, layout, domain)
+    pipe.step.insert(len(pipe.step) - 1, VelocityDamping(float(scene["initial"]["settle_tau"])))
+    return pipe
+
+
 class Kick(Stage):
     """Half a leapfrog kick of velocity (motion), internal energy (heat) and, with continuity
     density, number density (number_density: the first kick only, see ContinuityDensity)."""
@@ -364,8 +420,10 @@ def build_pipeline(scene, layout, domain) -> Pipeline:
         rate_stages += [EquationOfState()]
         if ph["boundaries"]:
             rate_stages += [WallBoundary()]
+    reference = hydrostatic_reference_stages(scene, layout, motion)
     if motion or heat:
-        rate_stages += [Rates(motion, heat, ph["viscous"])]
+        rates_pass = [Rates(motion, heat, ph["viscous"])]
+        rate_stages += [reference[0]] + rates_pass + [reference[1]] if reference else rates_pass
     if motion and buoyancy.parameters(scene) is not None:
         rate_stages += [Buoyancy(*buoyancy.parameters(scene))]
     P = layout.particles

@@ -16,7 +16,7 @@ from psph.parallel import Domain
 from psph.particles import BODY, FLUID, KIND_NAMES, SNAPSHOT_FIELDS, WALL
 from psph.physics import eos
 from psph.physics.integrate import CAUSES
-from psph.pipeline import State, build_pipeline, scene_physics
+from psph.pipeline import State, build_pipeline, build_settle_pipeline, scene_physics
 from psph.scene.layout import build_layout
 from psph.scene.tomlio import dumps as scene_to_toml
 from psph.sph.kernels import KERNELS, SUPPORT, normalisation
@@ -42,8 +42,11 @@ class Simulation:
         self.physics = scene_physics(scene, lay)
         self.pipeline = build_pipeline(scene, lay, self.domain)
         s = self.state
+        self.settle_log = None
         if restart is None:
             s.P, s.i0, s.i1, s.nb = self.domain.distribute(lay.particles)
+            if float(scene["initial"].get("settle_time", 0.0) or 0.0) > 0:
+                self.settle()
             self.pipeline.run(self.pipeline.setup, s)
         else:
             s.P, s.i0, s.i1, s.nb = self.domain.distribute(restarts.restored_particles(restart, lay))
@@ -60,6 +63,33 @@ class Simulation:
         if fixed > 0 and fixed > value:
             raise PsphError(f"time.dt: {fixed:g} s cannot be stable: the {name} limit is {value:.4g} s; "
                             f"use time.dt <= {value:.4g} or time.dt = 0 for automatic steps")
+
+    def settle(self):
+        """initial.settle_time: run the scene with heat off and damped velocities before t = 0
+        (psph.physics.relaxation), then restart the clock; the settled positions and velocities are
+        the initial state. Recorded in run.json under "settle"."""
+        s, ini = self.state, self.scene["initial"]
+        settle_time, tau = float(ini["settle_time"]), float(ini["settle_tau"])
+        if tau <= 0:
+            raise PsphError(f"initial.settle_tau: must be > 0 when initial.settle_time > 0 (got {tau:g})")
+        pipe = build_settle_pipeline(self.scene, self.layout, self.domain)
+        wall0 = time.perf_counter()
+        pipe.run(pipe.setup, s)
+        while s.t < settle_time * (1 - 1e-14):
+            s.dt = self.next_dt(settle_time)
+            pipe.run(pipe.step, s)
+            s.step += 1
+            s.t = settle_time if abs(settle_time - (s.t + s.dt)) < 1e-12 * max(1.0, settle_time) else s.t + s.dt
+            if s.failure[0]:
+                cause, pid = s.failure
+                raise BlowUp(f"blow-up while settling (initial.settle_time) at step {s.step} (t = {s.t:.6g} s "
+                             f"before the start): {CAUSES.get(cause, 'unknown cause')} (particle id {pid})",
+                             s.step, s.t, CAUSES.get(cause, "unknown cause"))
+        self.settle_log = dict(time=settle_time, tau=tau, steps=s.step, pipeline=pipe.names(),
+                               max_speed=self.diagnostics()["max_speed"],
+                               wall_seconds=time.perf_counter() - wall0,
+                               kernels={k: {"calls": v[0], "seconds": v[1]} for k, v in pipe.timers.items()})
+        s.t, s.step = 0.0, 0
 
     # --- time step ------------------------------------------------------------------------
     def next_dt(self, t_target):
@@ -206,6 +236,8 @@ class Simulation:
                    kernels=timers, rebalances=self.domain.rebalances, per_rank=per_rank,
                    bytes_exchanged_per_step=sum(r["bytes_sent"] for r in per_rank) / steps if per_rank else 0,
                    psph_version=psph.__version__)
+        if self.settle_log is not None:
+            log["settle"] = self.settle_log
         if self.restart is not None:
             r = self.restart
             log["restarted_from"] = dict(path=r.path, index=r.index, time=r.time, step=r.step, ranks=r.ranks)

@@ -227,11 +227,6 @@ def test_hot_fluid_rises_from_the_pipe_with_the_energy_eos_only(tmp_path):
     assert (energy[-1] - energy[0]) - (morris[-1] - morris[0]) > 0.015, coh
 
 
-@pytest.mark.xfail(reason=(
-    "the solver does not yet convect heat away from a heated side wall: at paper parameters the "
-    "fluid next to the hot wall expands (rho ~ 950 vs 1060 at the cold wall) but stays put and the "
-    "heat only diffuses (also at dx = 0.025 to 500 s); energy and Morris rise alike by ~0.01 m in "
-    "this coarse box; see the issue-4 report"), strict=False)
 def test_hot_fluid_rises_from_the_heated_wall_with_the_energy_eos_only(tmp_path):
     coh = compare(tmp_path, "heated-box", "particles.dx=0.05", "eos.p_background=2.0", "time.output_interval=50",
                   end=300.0)

@@ -126,6 +126,11 @@ SCHEMA = table({
     "material": table(MATERIAL, "properties of the material (fluid or solid) particles"),
     "initial": table({
         "T": temperature("background initial temperature", 60.0),
+        "settle_time": field("number", "settling before t = 0: heat off, velocities damped, so the lattice finds "
+                             "its hydrostatic density before heating starts (0 = off; psph.physics.relaxation)",
+                             0.0, "s", ge=0.0),
+        "settle_tau": field("number", "velocity damping time of the settling, v *= exp(-dt/tau) "
+                            "(default settle_time / 20)", units="s", ge=0.0, default_from="settle_time", scale=0.05),
         "regions": REGION,
     }, "initial condition"),
     "walls": table({
@@ -161,6 +166,9 @@ SCHEMA = table({
         "motion": field("bool", "move particles (false = pure conduction)", True),
         "conduction": field("bool", "conduct heat", True),
         "gravity": field("vec2", "gravitational acceleration", [0.0, 0.0], "m/s^2"),
+        "hydrostatic_reference": field("bool", "momentum equation on p - p_h, p_h = p(rho0, initial.T) + rho0 g.(r - "
+                                       "r_c), its exact gradient added back: removes the lattice's shear stiffness "
+                                       "~ p under a large background pressure (psph.physics.relaxation)", False),
         "boussinesq": table({
             "beta": field("number", "expansion coefficient of the Boussinesq body force -beta (T - T0) g per "
                           "unit mass (0 = off); the density stays rho0, so use a temperature-free EOS",
