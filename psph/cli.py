@@ -248,36 +248,15 @@ def cmd_plot(args, comm):
     return 0
 
 
-def cmd_bench(args, comm):
-    from psph.studies.bench import run_bench
-    return run_bench(args, comm)
+def _study_command(module, function):
+    """A command that lives in psph.studies, imported only when it runs."""
+    def run(args, comm):
+        import importlib
+        return getattr(importlib.import_module(f"psph.studies.{module}"), function)(args, comm)
+    return run
 
 
-def cmd_study(args, comm):
-    from psph.studies.study import run_study
-    return run_study(args, comm)
-
-
-def cmd_sweep(args, comm):
-    from psph.studies.sweep import run_sweep
-    return run_sweep(args, comm)
-
-
-def cmd_compare_eos(args, comm):
-    from psph.studies.compare import run_compare
-    return run_compare(args, comm)
-
-
-def cmd_dtconst(args, comm):
-    from psph.studies.dtconst import run_dtconst
-    return run_dtconst(args, comm)
-
-
-def cmd_measure(args, comm):
-    from psph.studies.measures import run_measure
-    return run_measure(args, comm)
-
-
-COMMAND_FUNCS = {"case": cmd_case, "list": cmd_list, "check": cmd_check, "plot": cmd_plot, "bench": cmd_bench,
-                 "study": cmd_study, "sweep": cmd_sweep, "compare-eos": cmd_compare_eos, "dtconst": cmd_dtconst,
-                 "measure": cmd_measure}
+COMMAND_FUNCS = {"case": cmd_case, "list": cmd_list, "check": cmd_check, "plot": cmd_plot,
+                 "bench": _study_command("bench", "run_bench"), "study": _study_command("study", "run_study"),
+                 "sweep": _study_command("sweep", "run_sweep"), "compare-eos": _study_command("compare", "run_compare"),
+                 "dtconst": _study_command("dtconst", "run_dtconst"), "measure": _study_command("measures", "run_measure")}

@@ -71,23 +71,6 @@ def snapshot_measures(h5path, index=-1) -> dict:
 
 
 # --------------------------------------------------------------------------- the axis
-def top_level_commas(text: str) -> bool:
-    """True if `text` has a comma outside [...], {...} and quotes (a list of sweep values)."""
-    depth, quote = 0, None
-    for ch in text:
-        if quote:
-            quote = None if ch == quote else quote
-        elif ch in "\"'":
-            quote = ch
-        elif ch in "[{":
-            depth += 1
-        elif ch in "]}":
-            depth -= 1
-        elif ch == "," and depth == 0:
-            return True
-    return False
-
-
 def split_values(text: str) -> list[str]:
     """'1,2,[0,1]' -> ['1', '2', '[0,1]'] (commas at the top level only)."""
     items, depth, quote, cur = [], 0, None, ""
@@ -119,7 +102,7 @@ def sweep_axis(overrides, sweeps) -> tuple[list[str], str, list[str]]:
         axes.append((key.strip(), text, "--sweep"))
     for item in overrides:
         key, sep, text = item.partition("=")
-        if sep and top_level_commas(text):
+        if sep and len(split_values(text)) > 1:
             axes.append((key.strip(), text, "--set"))
         else:
             fixed.append(item)
