@@ -110,11 +110,43 @@ class Comm:
         got = self.shift(np.array([[n]], dtype=np.int64), dest, source, 1 if source >= 0 else 0)
         return int(got[0, 0]) if source >= 0 else 0
 
+    def exchange(self, sends, sources, width: int, tag: int = 11) -> list:
+        """Point-to-point with the neighbours in one round: every (rows x width float64 array, dest)
+        of `sends` goes out while one message is received from each rank in `sources`, of whatever
+        row count it has (-1 entries: nothing sent or received, an empty array returned)."""
+        if self.size == 1:
+            return [np.empty((0, width)) for _ in sources]
+        t = time.perf_counter()
+        requests = []
+        for buf, dest in sends:
+            if dest >= 0:
+                buf = np.ascontiguousarray(buf, dtype=np.float64)
+                requests.append(self.mpi.Isend(buf, dest=dest, tag=tag))
+                self.bytes_sent += buf.nbytes
+        out = []
+        status = MPI.Status()
+        for src in sources:
+            if src < 0:
+                out.append(np.empty((0, width)))
+                continue
+            message = self.mpi.Mprobe(source=src, tag=tag, status=status)
+            got = np.empty((status.Get_count(MPI.DOUBLE) // max(width, 1), width))
+            message.Recv(got)
+            out.append(got)
+        MPI.Request.Waitall(requests)
+        self.seconds += time.perf_counter() - t
+        return out
+
     def alltoallv_rows(self, send: np.ndarray, counts: np.ndarray) -> np.ndarray:
         """Rows of `send` grouped by destination rank (counts[r] rows for rank r) -> rows received."""
         counts = np.ascontiguousarray(counts, dtype=np.int64)
         if self.size == 1:
             return np.ascontiguousarray(send[:counts[0]]).copy()
+        if self.size == 2 and send.ndim == 2 and send.dtype == np.float64 and counts[self.rank] == 0:
+            # one round with the only other rank instead of counts first, then rows
+            other = 1 - self.rank
+            start = int(counts[:other].sum())
+            return self.exchange([(send[start:start + counts[other]], other)], [other], send.shape[1], tag=12)[0]
         t = time.perf_counter()
         recv_counts = np.empty(self.size, dtype=np.int64)
         self.mpi.Alltoall(counts, recv_counts)

@@ -12,10 +12,14 @@ their int64 bit patterns viewed as float64, so every value arrives bit for bit.
 import numpy as np
 
 from psph.errors import PsphError
-from psph.particles import ALL_FIELDS, PERSISTENT, Particles, dtype_of
-from psph.sph.neighbours import cell_coordinates, cell_starts, sort_by_cell
+from numba import njit
+
+from psph.particles import ALL_FIELDS, PERSISTENT, GrowingBuffers, Particles, ParticleStore, dtype_of
+from psph.sph.neighbours import cell_coordinates, cell_starts, gather, moved_rows, permute_rows, sort_by_cell
 
 INT_NAMES = tuple(f for f in ALL_FIELDS if dtype_of(f) != np.float64)
+DERIVED_FIELDS = tuple(f for f in ALL_FIELDS if f not in PERSISTENT)
+_EMPTY = Particles.empty(0)
 
 
 def balanced_edges(column_counts: np.ndarray, size: int) -> np.ndarray:
@@ -36,6 +40,30 @@ def balanced_edges(column_counts: np.ndarray, size: int) -> np.ndarray:
     return np.array(edges, dtype=np.int64)
 
 
+@njit(cache=True)
+def leaving_rows(cx, edges, rank, counts, out):
+    """Rows whose column another rank owns, into `out` grouped by destination rank (rows in
+    ascending order within a group); counts[r] += rows bound for rank r. Returns how many."""
+    lo, hi = edges[rank], edges[rank + 1]
+    size = edges.shape[0] - 1
+    for i in range(cx.shape[0]):
+        c = cx[i]
+        if c < lo or c >= hi:
+            counts[np.searchsorted(edges, c, side="right") - 1] += 1
+    fill = np.zeros(size, np.int64)
+    for r in range(1, size):
+        fill[r] = fill[r - 1] + counts[r - 1]
+    k = 0
+    for i in range(cx.shape[0]):
+        c = cx[i]
+        if c < lo or c >= hi:
+            r = np.searchsorted(edges, c, side="right") - 1
+            out[fill[r]] = i
+            fill[r] += 1
+            k += 1
+    return k
+
+
 def pack(P: Particles, fields, index) -> np.ndarray:
     """Rows P[index] of `fields` as one (rows, len(fields)) float64 matrix."""
     rows = len(range(*index.indices(len(P)))) if isinstance(index, slice) else len(index)
@@ -45,6 +73,17 @@ def pack(P: Particles, fields, index) -> np.ndarray:
         if f in INT_NAMES:
             col = col.astype(np.int64).view(np.float64)
         buf[:, k] = col
+    return buf
+
+
+def pack_ordered(first: Particles, second: Particles, fields, rows) -> np.ndarray:
+    """pack() of rows `rows` of first ++ second (indices past len(first) are second's), without
+    building the concatenation."""
+    buf = np.empty((len(rows), len(fields)), np.float64)
+    for k, f in enumerate(fields):
+        col = np.empty(len(rows), dtype_of(f))
+        gather(first[f], second[f], rows, col)
+        buf[:, k] = col.astype(np.int64).view(np.float64) if f in INT_NAMES else col
     return buf
 
 
@@ -81,6 +120,16 @@ class Domain:
         self.halo_updates = 0
         self._send = (slice(0, 0), slice(0, 0))
         self._layout = (0, 0)
+        # storage of the local particles and the work arrays of redistribute, reused every step
+        self.store = ParticleStore()
+        self._keys = GrowingBuffers(2, np.int64)          # cell column and row of the particles to sort
+        self._key_ids = GrowingBuffers(1, np.int64)
+        self._order = GrowingBuffers(1, np.int64)
+        self._sort_start = GrowingBuffers(1, np.int64)
+        self._gather_scratch = GrowingBuffers(1, np.float64)
+        self._local_keys = GrowingBuffers(2, np.int64)    # the cell list of the local particles
+        self._local_start = GrowingBuffers(1, np.int64)
+        self._rows = GrowingBuffers(1, np.int64)           # leaving rows, then the rows that moved
 
     def stats(self) -> dict:
         """This rank's decomposition counters, for the run log."""
@@ -106,84 +155,143 @@ class Domain:
         cx, _ = self.columns(P_global)
         self.edges = balanced_edges(np.bincount(cx, minlength=self.grid.ncx), self.size)
         mine = self.owner(cx) == self.rank
-        return self.redistribute(P_global.take(np.nonzero(mine)[0]))
+        return self.redistribute(P_global if mine.all() else P_global.take(np.nonzero(mine)[0]))
 
     # --- migration, sorting, halo build ------------------------------------------------------
-    def migrate(self, owned: Particles, rebalancing=False) -> Particles:
-        """Send every particle whose column another rank owns to that rank (ids and all fields
-        kept). Only the leavers travel; the others stay in place."""
+    def _exchange_leavers(self, owned: Particles, cx, rebalancing):
+        """Migration: every particle whose column another rank owns goes to that rank (ids and all
+        fields kept); only the leavers travel. They are marked cx = -1; returns the particles that
+        arrived (None if none)."""
         if self.size == 1:
-            return owned
-        cx, _ = self.columns(owned)
-        dest = self.owner(cx)
-        leaving = np.nonzero(dest != self.rank)[0]
-        leaving = leaving[np.argsort(dest[leaving], kind="stable")]
-        counts = np.bincount(dest[leaving], minlength=self.size).astype(np.int64)
+            return None
+        counts = np.zeros(self.size, np.int64)
+        (leaving,) = self._rows.views(len(owned))
+        k = leaving_rows(cx, self.edges, self.rank, counts, leaving)
+        leaving = leaving[:k]
         recv = self.comm.alltoallv_rows(pack(owned, ALL_FIELDS, leaving), counts)
         if rebalancing:
-            self.rebalance_moved += len(leaving)
+            self.rebalance_moved += k
         else:
-            self.migrated += len(leaving)
-        self.migration_bytes += len(leaving) * len(ALL_FIELDS) * 8
-        if len(leaving) == 0 and len(recv) == 0:
-            return owned
-        stay = np.ones(len(owned), bool)
-        stay[leaving] = False
+            self.migrated += k
+        self.migration_bytes += k * len(ALL_FIELDS) * 8
+        cx[leaving] = -1
+        if len(recv) == 0:
+            return None
         arrived = Particles.empty(len(recv))
         unpack(recv, ALL_FIELDS, arrived)
-        return Particles.concat([owned.take(stay), arrived])
+        return arrived
 
     def redistribute(self, owned: Particles, rebalancing=False):
         """Migrate, sort by (column, row, id) and build the halo.
 
         Returns (P, i0, i1, nb): local particles [left halo | owned | right halo], the owned
-        range and the cell list tuple for the pair kernels.
+        range and the cell list tuple for the pair kernels. P is a view of this domain's
+        ParticleStore, rewritten in place by the next call: `owned` may be a view of it.
+        Nothing of particle size is allocated once the buffers have grown to fit.
         """
-        owned = self.migrate(owned, rebalancing)
+        g, ncy = self.grid, self.grid.ncy
         lo, hi = int(self.edges[self.rank]), int(self.edges[self.rank + 1])
-        cx, cy = self.columns(owned)
-        order, start = sort_by_cell(cx, cy, owned["id"], lo, hi - lo, self.grid.ncy)
-        ncy = self.grid.ncy
-        n = len(owned)
+        n_src = len(owned)
+        # cell keys of the owned particles, then of the arrivals after them
+        key_cx, key_cy = self._keys.views(n_src)
+        cell_coordinates(owned["x"], owned["y"], g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy, key_cx, key_cy)
+        arrived = self._exchange_leavers(owned, key_cx, rebalancing)
+        n_arr = 0 if arrived is None else len(arrived)
+        (key_id,) = self._key_ids.views(n_src + n_arr)
+        key_id[:n_src] = owned["id"]
+        if n_arr:
+            key_cx, key_cy = self._append_keys(n_src, *self.columns(arrived))
+            key_id[n_src:] = arrived["id"]
+        (order,) = self._order.views(n_src + n_arr)
+        (start,) = self._sort_start.views((hi - lo) * ncy + 1)
+        n = int(sort_by_cell(key_cx, key_cy, key_id, lo, hi - lo, ncy, order, start))
+        order = order[:n]
         send_left = slice(0, int(start[ncy]))
         send_right = slice(int(start[(hi - lo - 1) * ncy]), n)
-        # a new halo carries the persistent fields; derived ones are refreshed by update_halo
-        left_halo, right_halo = self._build_halos(owned, order, send_left, send_right)
-        owned = owned.take(order)
-        P = Particles.concat([left_halo, owned, right_halo]) if len(left_halo) + len(right_halo) else owned
-        i0 = len(left_halo)
-        i1 = i0 + n
+        second = arrived if arrived is not None else _EMPTY
+        left_halo, right_halo = self._exchange_halos(owned, second, order, send_left, send_right)
+        n_left, n_right = len(left_halo), len(right_halo)
+        i0, i1 = n_left, n_left + n
+        total = i1 + n_right
+        store = self.store
+        store.reserve(total)
+        in_place = arrived is None and n == n_src and self._rows_of_store(owned, i0)
+        scratch = self._gather_scratch.views(n)[0]
+        moved = 0
+        if in_place:
+            # a slow flow keeps most of its order: then only the rows that moved are rewritten
+            (rows,) = self._rows.views(n)
+            moved = moved_rows(order, rows)
+        if in_place and moved <= n // 4:
+            if moved:
+                rows = rows[:moved]
+                for f in ALL_FIELDS:
+                    a = store.arrays[f][i0:i1]
+                    permute_rows(a, order, rows, scratch.view(a.dtype)[:moved])
+        else:
+            for f in ALL_FIELDS:
+                dst = store.arrays[f][i0:i1]
+                src = owned[f]
+                if np.may_share_memory(src, dst):       # the usual case: owned is a view of the store
+                    tmp = scratch.view(src.dtype)[:n]
+                    gather(src, second[f], order, tmp)
+                    dst[:] = tmp
+                else:
+                    gather(src, second[f], order, dst)
+        P = store.view(total)
+        # the local cell list: owned keys in the new order, halo keys from the received positions
+        nb_cx, nb_cy = self._local_keys.views(total)
+        gather(key_cx, key_cx[:0], order, nb_cx[i0:i1])
+        gather(key_cy, key_cy[:0], order, nb_cy[i0:i1])
         self._send = (send_left, send_right)
         self._layout = (i0, i1)
+        self.halo_sizes = (n_left, n_right)
+        if total > n:
+            unpack(left_halo, PERSISTENT, P, slice(0, i0))
+            unpack(right_halo, PERSISTENT, P, slice(i1, total))
+            for f in DERIVED_FIELDS:    # zero until update_halo refreshes them
+                P[f][:i0] = 0
+                P[f][i1:] = 0
+        for part in (slice(0, i0), slice(i1, total)):
+            if part.stop > part.start:
+                cell_coordinates(P["x"][part], P["y"][part], g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy,
+                                 nb_cx[part], nb_cy[part])
         col_lo = lo - 1 if self.left >= 0 else lo
         col_hi = hi + 1 if self.right >= 0 else hi
-        (lcx, lcy), (rcx, rcy) = self.columns(left_halo), self.columns(right_halo)
-        cx_all = np.concatenate([lcx, cx[order], rcx])
-        cy_all = np.concatenate([lcy, cy[order], rcy])
-        cell_start = cell_starts(cx_all, cy_all, col_lo, col_hi - col_lo, ncy)
-        nb = (cx_all, cy_all, cell_start, col_lo, col_hi - col_lo, ncy)
+        (cell_start,) = self._local_start.views((col_hi - col_lo) * ncy + 1)
+        cell_starts(nb_cx, nb_cy, col_lo, col_hi - col_lo, ncy, cell_start)
+        nb = (nb_cx, nb_cy, cell_start, col_lo, col_hi - col_lo, ncy)
         return P, i0, i1, nb
 
-    def _build_halos(self, owned, order, send_left, send_right):
-        """(left halo, right halo) received from the neighbours, with the persistent fields."""
-        comm = self.comm
+    def _rows_of_store(self, owned: Particles, row: int) -> bool:
+        """Is every field of `owned` the store's own array from `row` on (as P.take(slice) of the
+        last P gives)?"""
+        arrays = self.store.arrays
+        ref = arrays["id"]
+        if owned["id"].ctypes.data != ref.ctypes.data + row * ref.itemsize:
+            return False
+        return all(owned[f].base is a and owned[f].strides == a.strides and len(a) >= row + len(owned[f])
+                   for f, a in arrays.items())
+
+    def _append_keys(self, n_src, cx_a, cy_a):
+        """Keys of the owned particles (first n_src) followed by those of the arrivals."""
+        key_cx, key_cy = self._keys.views(n_src + len(cx_a), keep=n_src)
+        key_cx[n_src:], key_cy[n_src:] = cx_a, cy_a
+        return key_cx, key_cy
+
+    def _exchange_halos(self, first, second, order, send_left, send_right):
+        """My first column (rows send_left of the new order) goes left, my last column right, with
+        the persistent fields; returns the (left halo, right halo) rows received, in one round."""
+        width = len(PERSISTENT)
         if self.size == 1:
-            return Particles.empty(0), Particles.empty(0)
-        # my first column goes left (their right halo); my last column goes right
-        n_right = comm.shift_count(send_left.stop - send_left.start, self.left, self.right)
-        n_left = comm.shift_count(send_right.stop - send_right.start, self.right, self.left)
-        halos = []
-        for sl, dest, src, nrecv in ((send_left, self.left, self.right, n_right),
-                                     (send_right, self.right, self.left, n_left)):
-            buf = pack(owned, PERSISTENT, order[sl] if dest >= 0 else order[:0])
-            got = comm.shift(buf, dest, src, nrecv if src >= 0 else 0)
+            return np.empty((0, width)), np.empty((0, width))
+        sends = []
+        for sl, dest in ((send_left, self.left), (send_right, self.right)):
             if dest >= 0:
+                buf = pack_ordered(first, second, PERSISTENT, order[sl])
+                sends.append((buf, dest))
                 self.halo_bytes += buf.nbytes
-            H = Particles.empty(len(got))
-            unpack(got, PERSISTENT, H)
-            halos.append(H)
-        right_halo, left_halo = halos
-        self.halo_sizes = (n_left, n_right)
+        left_halo, right_halo = self.comm.exchange(sends, [self.left, self.right], width, tag=8)
         return left_halo, right_halo
 
     def update_halo(self, P, fields):
@@ -193,15 +301,17 @@ class Domain:
         i0, i1 = self._layout
         nl, nr = self.halo_sizes
         fields = tuple(fields)
-        for sl, dest, src, dst in ((self._send[0], self.left, self.right, slice(i1, i1 + nr)),
-                                   (self._send[1], self.right, self.left, slice(0, nl))):
-            rows = slice(sl.start + i0, sl.stop + i0) if dest >= 0 else slice(0, 0)  # owned -> local indices
-            buf = pack(P, fields, rows)
-            got = self.comm.shift(buf, dest, src, (dst.stop - dst.start) if src >= 0 else 0)
-            if src >= 0:
-                unpack(got, fields, P, dst)
+        sends = []
+        for sl, dest in ((self._send[0], self.left), (self._send[1], self.right)):
             if dest >= 0:
+                buf = pack(P, fields, slice(sl.start + i0, sl.stop + i0))     # owned -> local indices
+                sends.append((buf, dest))
                 self.halo_bytes += buf.nbytes
+        from_left, from_right = self.comm.exchange(sends, [self.left, self.right], len(fields), tag=9)
+        if self.left >= 0:
+            unpack(from_left, fields, P, slice(0, nl))
+        if self.right >= 0:
+            unpack(from_right, fields, P, slice(i1, i1 + nr))
         self.halo_updates += 1
 
     # --- load balance ---------------------------------------------------------------------

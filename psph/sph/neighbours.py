@@ -5,7 +5,9 @@ layout. Particles are kept sorted by (column, row, id), column-major, so one col
 contiguous run of particles and the three cells (row-1, row, row+1) of a column form one
 contiguous segment. Every pair loop therefore visits the neighbours of a particle in an
 order that depends only on the global grid and particle ids: the sum is the same, bit for
-bit, on any number of ranks.
+bit, on any number of ranks. Pair loops that visit each pair once (upper_segments) add a
+pair's term to both particles; the terms a particle receives then arrive in the order of the
+lower index of each pair, again a function of the global order only.
 """
 import numpy as np
 from numba import njit
@@ -43,26 +45,43 @@ def cell_coordinates(x, y, x0, y0, inv_cell, ncx, ncy, cx, cy):
 
 
 @njit(cache=True)
-def sort_by_cell(cx, cy, ids, col_lo, ncols, ncy):
-    """Permutation ordering particles by (column, row, id) and the cell start offsets.
+def sort_by_cell(cx, cy, ids, col_lo, ncols, ncy, order, cell_start):
+    """Order particles by (column, row, id) into `order`; cell start offsets into `cell_start`.
 
-    Counting sort by cell (O(N)), then insertion sort by id inside each cell (a handful of
-    particles). Returns (order, cell_start) with cell_start of length ncols*ncy + 1.
+    Counting sort by cell (O(N), stable), then insertion sort by id inside each cell (a handful
+    of particles, nearly in order already from the step before); particles found in order
+    already (most steps) just get the identity. Particles with cx < 0 are left out (they are
+    leaving this rank). order needs room for every particle, cell_start ncols*ncy + 1 entries;
+    returns how many were ordered.
     """
     n = cx.shape[0]
     ncell = ncols * ncy
-    count = np.zeros(ncell + 1, dtype=np.int64)
+    cell_start[:ncell + 1] = 0
+    in_order = True         # (the usual case from one step to the next: nothing to move)
+    last_cell = -1
     for i in range(n):
-        count[(cx[i] - col_lo) * ncy + cy[i] + 1] += 1
+        if cx[i] >= 0:
+            c = (cx[i] - col_lo) * ncy + cy[i]
+            cell_start[c + 1] += 1
+            if c < last_cell or (c == last_cell and ids[i] < ids[i - 1]):
+                in_order = False
+            last_cell = c
+        else:
+            in_order = False
     for c in range(ncell):
-        count[c + 1] += count[c]
-    cell_start = count.copy()
-    fill = count[:ncell].copy()
-    order = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        c = (cx[i] - col_lo) * ncy + cy[i]
-        order[fill[c]] = i
-        fill[c] += 1
+        cell_start[c + 1] += cell_start[c]
+    if in_order:
+        for i in range(n):
+            order[i] = i
+        return n
+    for i in range(n):      # cell_start[c] serves as the fill pointer of cell c
+        if cx[i] >= 0:
+            c = (cx[i] - col_lo) * ncy + cy[i]
+            order[cell_start[c]] = i
+            cell_start[c] += 1
+    for c in range(ncell, 0, -1):   # back to start offsets
+        cell_start[c] = cell_start[c - 1]
+    cell_start[0] = 0
     for c in range(ncell):
         a = cell_start[c]
         b = cell_start[c + 1]
@@ -74,19 +93,48 @@ def sort_by_cell(cx, cy, ids, col_lo, ncols, ncy):
                 order[m + 1] = order[m]
                 m -= 1
             order[m + 1] = v
-    return order, cell_start
+    return cell_start[ncell]
 
 
 @njit(cache=True)
-def cell_starts(cx, cy, col_lo, ncols, ncy):
-    """Cell start offsets for particles already sorted by cell."""
+def cell_starts(cx, cy, col_lo, ncols, ncy, start):
+    """Cell start offsets (into `start`, ncols*ncy + 1 entries) of particles already sorted by cell."""
     ncell = ncols * ncy
-    start = np.zeros(ncell + 1, dtype=np.int64)
+    start[:ncell + 1] = 0
     for i in range(cx.shape[0]):
         start[(cx[i] - col_lo) * ncy + cy[i] + 1] += 1
     for c in range(ncell):
         start[c + 1] += start[c]
-    return start
+
+
+@njit(cache=True)
+def gather(first, second, order, out):
+    """out[k] = (first ++ second)[order[k]] without building the concatenation."""
+    na = first.shape[0]
+    for k in range(order.shape[0]):
+        o = order[k]
+        out[k] = first[o] if o < na else second[o - na]
+
+
+@njit(cache=True)
+def moved_rows(order, rows):
+    """The k with order[k] != k, into rows; returns how many (0: the order is the identity)."""
+    m = 0
+    for k in range(order.shape[0]):
+        if order[k] != k:
+            rows[m] = k
+            m += 1
+    return m
+
+
+@njit(cache=True)
+def permute_rows(a, order, rows, tmp):
+    """a[k] = a[order[k]] for the k in rows, in place (tmp: room for len(rows) values): the new
+    order of an array when only those rows move."""
+    for m in range(rows.shape[0]):
+        tmp[m] = a[order[rows[m]]]
+    for m in range(rows.shape[0]):
+        a[rows[m]] = tmp[m]
 
 
 @njit(cache=True)
@@ -106,6 +154,30 @@ def neighbour_segment(nb, i, s):
     if r1 > ncy - 1:
         r1 = ncy - 1
     return cell_start[col * ncy + r0], cell_start[col * ncy + r1 + 1]
+
+
+@njit(cache=True)
+def upper_segments(nb, i):
+    """The neighbour candidates j > i of particle i, for pair loops that visit each pair once,
+    as two index ranges: [i + 1, b1) in its own column and [a2, b2) in the next column (rows
+    row-1..row+1). Returns (b1, a2, b2).
+
+    Columns are contiguous and column-major, so every neighbour in the previous column has a
+    smaller index and every one in the next column a larger one. (Cutting these ranges to the
+    y-band of the support would halve the candidates but costs more than it saves.)
+    """
+    cx, cy, cell_start, col_lo, ncols, ncy = nb
+    col = cx[i] - col_lo
+    r0 = cy[i] - 1
+    if r0 < 0:
+        r0 = 0
+    r1 = cy[i] + 1
+    if r1 > ncy - 1:
+        r1 = ncy - 1
+    b1 = cell_start[col * ncy + r1 + 1]
+    if col + 1 < ncols:
+        return b1, cell_start[(col + 1) * ncy + r0], cell_start[(col + 1) * ncy + r1 + 1]
+    return b1, 0, 0
 
 
 @njit(cache=True)

@@ -1,12 +1,28 @@
-"""`python -m psph bench`: throughput of the heated-box step on 1 and 2 ranks.
+"""`python -m psph bench`: throughput, scaling and memory of the heated-box step on 1 and 2 ranks.
 
-A heated-box scene of about N particles (dx chosen from N) runs a few warm-up steps (so
-Numba's compile or cache load is not timed), then S timed steps. Run as a plain process,
-the bench times 1 rank, then re-runs itself under `mpiexec -n 2` (the mpiexec next to the
-Python executable) and reports both with the strong-scaling efficiency t1 / (2 t2). Started
-under mpiexec it times that many ranks only. A baseline times the density pass written as a
-plain all-pairs NumPy computation on a small box against psph's cell-list kernel.
+A heated-box scene with about N *fluid* particles (a square lattice of side round(sqrt(N)), plus
+its wall layers) runs a few warm-up steps (so Numba's compile or cache load is not timed), then
+`repeat` blocks of S timed steps; the fastest block is reported (the machine may be shared:
+other processes only ever slow a block down), with the median step and the CPU time per step
+of rank 0 beside it. Run as a plain process, the bench times 1 rank, then re-runs itself under
+`mpiexec -n 2` (the mpiexec next to the Python executable) and reports both with the
+strong-scaling efficiency t1 / (2 t2). Started under mpiexec it times that many ranks only.
+
+`--particles 10000,40000,160000,640000` (or `--scaling`, those four sizes) measures each size and
+prints the O(N) table: seconds per particle-step at each size and the spread between them.
+
+Counting, so figures compare with other codes:
+  particle-steps / s   all particles (fluid + walls) times steps, per second of wall time;
+  pair interactions    ordered neighbour pairs (i, j != i) inside the support, per step, as a
+                       gather code (DualSPHysics, PySPH) counts them; psph's pair passes visit each
+                       unordered pair once, so they evaluate a kernel for half as many;
+  memory               VmHWM (peak resident set) of each rank during the measured run, the total
+                       and the increment over the same process before the scene was built
+                       (interpreter, NumPy, Numba, MPI and the loaded kernels).
+A baseline times the density pass written as plain all-pairs NumPy on a small box against
+psph's cell-list kernel, and a probe times a fresh process from start to its first step.
 """
+import gc
 import json
 import math
 import os
@@ -26,16 +42,22 @@ from psph.scene.layout import wall_layers
 SCENE = "heated-box"
 WARMUP_STEPS = 5
 BASELINE_PARTICLES = 2000
+SCALING_SIZES = (10000, 40000, 160000, 640000)
 CHILD_ENV = "PSPH_BENCH_CHILD"   # set in the re-launched mpiexec job: bench only, no re-launch
+# Published figures the issue compares with (PySPH, one core, 2D, similar neighbour counts).
+PYSPH_PARTICLE_STEPS = 4.7e5
+PYSPH_PAIRS_PER_CORE = 2.6e7
+# Issue 6 targets
+TARGETS = dict(particle_steps_40k=2e6, o_n_spread=1.3, efficiency_160k=0.85, vs_pysph_steps=3.0,
+               vs_pysph_pairs=1.5, bytes_per_particle=1024.0, first_step_seconds=3.0)
 
 
-def bench_scene(n_particles: int) -> dict:
-    """heated-box (1 m x 1 m) with dx such that lattice + walls hold about n_particles."""
-    base = load_scene(SCENE)
-    layers = wall_layers(base)
-    side = max(8, int(round(math.sqrt(max(n_particles, 1)))) - 2 * layers)
-    Lx = float(base["domain"]["size"][0])
-    return load_scene(SCENE, [f"particles.dx={Lx / side!r}", "time.max_steps=0"])
+def bench_scene(n_fluid: int) -> dict:
+    """heated-box (1 m x 1 m) with dx such that the material lattice holds about n_fluid particles."""
+    side = max(8, int(round(math.sqrt(max(n_fluid, 1)))))
+    Lx = float(load_scene(SCENE)["domain"]["size"][0])
+    # the step is measured, not the scene's settling before t = 0
+    return load_scene(SCENE, [f"particles.dx={Lx / side!r}", "time.max_steps=0", "initial.settle_time=0"])
 
 
 def advance(sim):
@@ -49,55 +71,137 @@ def advance(sim):
         raise BlowUp(f"bench: blow-up at step {s.step}", s.step, s.t, str(s.failure[0]))
 
 
+# --- memory -------------------------------------------------------------------------------------
+def _status_mb(key):
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith(key):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return None
+
+
+def resident_mb() -> float:
+    v = _status_mb("VmRSS:")
+    return v if v is not None else peak_memory_mb()
+
+
 def peak_memory_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0   # Linux: kB
+    """Peak resident set since the last reset_peak_memory (or process start)."""
+    v = _status_mb("VmHWM:")
+    return v if v is not None else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0   # Linux: kB
 
 
-def measure(n_particles: int, steps: int, comm) -> dict:
-    """Time `steps` steps on comm's ranks (collective). Returns the summary on rank 0, None elsewhere."""
+def reset_peak_memory():
+    """Linux: writing 5 to clear_refs resets VmHWM to the current resident set."""
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+    except OSError:
+        pass
+
+
+_kernels_loaded = False
+
+
+def load_kernels(comm):
+    """Run a tiny simulation once per process so every kernel is compiled or loaded from the
+    cache before a memory baseline is taken (collective)."""
+    global _kernels_loaded
+    if not _kernels_loaded:
+        from psph.simulation import Simulation
+        sim = Simulation(bench_scene(400), comm)
+        for _ in range(2):
+            advance(sim)
+        _kernels_loaded = True
+
+
+def machine_load() -> float:
+    return float(os.getloadavg()[0]) if hasattr(os, "getloadavg") else float("nan")
+
+
+# --- one measurement ------------------------------------------------------------------------------
+def measure(n_particles: int, steps: int, comm, repeat: int = 1) -> dict:
+    """Time `repeat` blocks of `steps` steps on comm's ranks (collective); the fastest block counts.
+    Returns the summary on rank 0, None elsewhere."""
     from psph.simulation import Simulation
     scene = bench_scene(n_particles)
+    load_kernels(comm)
+    gc.collect()
+    rss_before = resident_mb()
+    reset_peak_memory()
+    load0 = machine_load()
     t_setup = time.perf_counter()
     sim = Simulation(scene, comm)
     for _ in range(WARMUP_STEPS):
         advance(sim)
     setup_seconds = time.perf_counter() - t_setup
-    sim.pipeline.timers.clear()
-    comm.seconds, comm.bytes_sent = 0.0, 0
-    migrated0 = sim.domain.migrated
-    comm.barrier()
-    t0 = time.perf_counter()
-    step_seconds = []
-    for _ in range(steps):
-        t = time.perf_counter()
-        advance(sim)
-        step_seconds.append(time.perf_counter() - t)
-    comm.barrier()
-    elapsed = time.perf_counter() - t0
-    elapsed = float(comm.max_array([elapsed])[0])
+    best = None
+    for _ in range(max(1, repeat)):
+        sim.pipeline.timers.clear()
+        comm.seconds, comm.bytes_sent = 0.0, 0
+        migrated0 = sim.domain.migrated
+        comm.barrier()
+        t0, c0 = time.perf_counter(), time.thread_time()
+        step_seconds = []
+        for _ in range(steps):
+            t = time.perf_counter()
+            advance(sim)
+            step_seconds.append(time.perf_counter() - t)
+        comm.barrier()
+        cpu = time.thread_time() - c0
+        elapsed = float(comm.max_array([time.perf_counter() - t0])[0])
+        block = dict(elapsed=elapsed, cpu=cpu, step_seconds=step_seconds,
+                     timers={k: v[1] for k, v in sim.pipeline.timers.items()},
+                     comm_seconds=comm.seconds, bytes_sent=comm.bytes_sent,
+                     migrated=sim.domain.migrated - migrated0)
+        if best is None or elapsed < best["elapsed"]:
+            best = block
     s = sim.state
     pairs = sim.pair_count()
+    owned = s.i1 - s.i0
+    peak = peak_memory_mb()
     per_rank = comm.gather(dict(
-        rank=comm.rank, owned=s.i1 - s.i0, halo=list(sim.domain.halo_sizes),
-        kernels_ms={k: 1e3 * v[1] / steps for k, v in sim.pipeline.timers.items()},
-        comm_ms=1e3 * comm.seconds / steps, bytes_per_step=comm.bytes_sent / steps,
-        migrated_per_step=(sim.domain.migrated - migrated0) / steps, peak_memory_mb=peak_memory_mb()))
+        rank=comm.rank, owned=owned, halo=list(sim.domain.halo_sizes),
+        kernels_ms={k: 1e3 * v / steps for k, v in best["timers"].items()},
+        comm_ms=1e3 * best["comm_seconds"] / steps, bytes_per_step=best["bytes_sent"] / steps,
+        cpu_ms_per_step=1e3 * best["cpu"] / steps,
+        migrated_per_step=best["migrated"] / steps, peak_memory_mb=peak, memory_before_mb=rss_before,
+        bytes_per_particle=peak * 2**20 / max(owned, 1),
+        increment_bytes_per_particle=(peak - rss_before) * 2**20 / max(owned, 1)))
+    fluid = sim.counts["fluid"]
+    del sim, s
+    gc.collect()
     if comm.rank != 0:
         return None
+    elapsed = best["elapsed"]
     names = list(per_rank[0]["kernels_ms"])
     return dict(
-        scene=SCENE, ranks=comm.size, particles=sim.n_total, dx=sim.layout.dx, steps=steps,
-        warmup_steps=WARMUP_STEPS, setup_seconds=setup_seconds, seconds=elapsed,
-        step_ms=1e3 * elapsed / steps,
-        # the median resists the steps slowed down by other processes on a shared machine
-        median_step_ms=1e3 * float(np.median(step_seconds)),
-        particle_steps_per_second=sim.n_total * steps / elapsed,
+        scene=SCENE, ranks=comm.size, particles=sim_total(per_rank), fluid_particles=fluid,
+        dx=scene["particles"]["dx"], steps=steps, repeat=max(1, repeat), warmup_steps=WARMUP_STEPS,
+        setup_seconds=setup_seconds, seconds=elapsed, step_ms=1e3 * elapsed / steps,
+        # the median and the minimum resist the steps slowed down by other processes
+        median_step_ms=1e3 * float(np.median(best["step_seconds"])),
+        min_step_ms=1e3 * float(np.min(best["step_seconds"])),
+        cpu_ms_per_step=per_rank[0]["cpu_ms_per_step"],
+        particle_steps_per_second=sim_total(per_rank) * steps / elapsed,
+        fluid_particle_steps_per_second=fluid * steps / elapsed,
+        seconds_per_particle_step=elapsed / (steps * sim_total(per_rank)),
         pairs_per_step=pairs, pairs_per_second=pairs * steps / elapsed,
+        pairs_per_second_per_core=pairs * steps / elapsed / comm.size,
         # mean over ranks; the comm time is spent inside the neighbours, halo and timestep stages
         kernels_ms={k: float(np.mean([r["kernels_ms"].get(k, 0.0) for r in per_rank])) for k in names},
         comm_ms=float(np.mean([r["comm_ms"] for r in per_rank])),
         bytes_per_step=float(sum(r["bytes_per_step"] for r in per_rank)),
-        per_rank=per_rank)
+        bytes_per_particle=max(r["bytes_per_particle"] for r in per_rank),
+        increment_bytes_per_particle=max(r["increment_bytes_per_particle"] for r in per_rank),
+        load_average=[load0, machine_load()], per_rank=per_rank)
+
+
+def sim_total(per_rank) -> int:
+    return int(sum(r["owned"] for r in per_rank))
 
 
 # --- baseline: the density pass as plain all-pairs NumPy -------------------------------------
@@ -156,14 +260,57 @@ def baseline(n_particles=BASELINE_PARTICLES) -> dict:
                 speedup=t_numpy / t_psph, max_relative_difference=rel)
 
 
+# --- start-up: a fresh process to its first step ---------------------------------------------------
+def seconds_since_process_start() -> float:
+    """Wall time since this process started (Linux /proc; 10 ms resolution)."""
+    ticks = os.sysconf("SC_CLK_TCK")
+    with open("/proc/self/stat") as f:
+        start = int(f.read().rsplit(")", 1)[1].split()[19]) / ticks
+    with open("/proc/uptime") as f:
+        return float(f.read().split()[0]) - start
+
+
+def first_step_probe():
+    """Body of `python -m psph.studies.bench`: the default heated-box (without its settling before
+    t = 0, which is steps, not start-up), built and stepped once; prints the seconds from process
+    start to imports done, simulation built and first step done."""
+    from psph.parallel import Comm
+    from psph.simulation import Simulation
+    imported = seconds_since_process_start()
+    sim = Simulation(load_scene(SCENE, ["initial.settle_time=0"]), Comm.local())
+    built = seconds_since_process_start()
+    advance(sim)
+    print(json.dumps(dict(imports=imported, built=built, first_step=seconds_since_process_start())))
+
+
+def startup(runs=2) -> dict:
+    """Start a fresh process `runs` times; the last is a cached run (the first may compile)."""
+    import psph
+    root = os.path.dirname(os.path.dirname(os.path.abspath(psph.__file__)))
+    env = dict(os.environ, PYTHONPATH=root + (os.pathsep + os.environ["PYTHONPATH"]
+                                               if os.environ.get("PYTHONPATH") else ""))
+    out = []
+    for _ in range(runs):
+        t = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-m", "psph.studies.bench"], env=env, capture_output=True,
+                              text=True, timeout=600)
+        wall = time.perf_counter() - t
+        if proc.returncode != 0:
+            return dict(error=proc.stderr.strip()[-500:])
+        r = json.loads(proc.stdout.strip().splitlines()[-1])
+        r["process_wall"] = wall
+        out.append(r)
+    return dict(runs=out, first_step_seconds=out[-1]["first_step"])
+
+
 # --- the 2-rank job ---------------------------------------------------------------------------
 def mpiexec_path():
     path = os.path.join(os.path.dirname(sys.executable), "mpiexec")
     return path if os.access(path, os.X_OK) else None
 
 
-def relaunch(n_particles, steps, ranks):
-    """Run the bench under `mpiexec -n ranks` as a subprocess; its JSON summary (or an error)."""
+def relaunch(sizes, steps, ranks, repeat):
+    """Run the bench under `mpiexec -n ranks` as a subprocess; its runs (or None) and an error note."""
     mpiexec = mpiexec_path()
     if mpiexec is None:
         return None, f"no mpiexec next to {sys.executable}; {ranks}-rank run skipped"
@@ -173,13 +320,14 @@ def relaunch(n_particles, steps, ranks):
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     with tempfile.TemporaryDirectory(prefix="psph-bench-") as tmp:
         out = os.path.join(tmp, "bench.json")
-        cmd = [mpiexec, "-n", str(ranks), sys.executable, "-m", "psph", "bench", "--particles", str(n_particles),
-               "--steps", str(steps), "--json", out]
-        proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
+        cmd = [mpiexec, "-n", str(ranks), sys.executable, "-m", "psph", "bench",
+               "--particles", ",".join(str(n) for n in sizes), "--steps", str(steps), "--repeat", str(repeat),
+               "--json", out]
+        proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=3600)
         if proc.returncode != 0 or not os.path.exists(out):
             return None, (f"{ranks}-rank run failed (exit {proc.returncode}): " + proc.stderr.strip()[-2000:])
         with open(out) as f:
-            return json.load(f)["runs"][0], None
+            return json.load(f)["runs"], None
 
 
 # --- report -----------------------------------------------------------------------------------
@@ -190,9 +338,11 @@ def _fmt(v):
 
 
 def report(runs, efficiency, base, note):
+    """Details of one size on 1 (and 2) ranks."""
     first = runs[0]
-    lines = [f"psph bench: {SCENE}, {first['particles']} particles (dx = {first['dx']:.4g} m), "
-             f"{first['steps']} timed steps after {WARMUP_STEPS} warm-up steps"]
+    lines = [f"psph bench: {SCENE}, {first['fluid_particles']} fluid + {first['particles'] - first['fluid_particles']}"
+             f" wall particles (dx = {first['dx']:.4g} m), best of {first['repeat']} blocks of {first['steps']} "
+             f"steps after {WARMUP_STEPS} warm-up steps"]
     head = f"{'':34}" + "".join(f"{str(r['ranks']) + ' rank' + ('s' if r['ranks'] > 1 else ''):>14}" for r in runs)
     lines.append(head)
 
@@ -200,10 +350,12 @@ def report(runs, efficiency, base, note):
         lines.append(f"{label:<34}" + "".join(f"{_fmt(v):>14}" for v in values))
 
     row("step time (ms)", [r["step_ms"] for r in runs])
-    row("median step time (ms)", [r["median_step_ms"] for r in runs])
+    row("median / fastest step (ms)", [f"{r['median_step_ms']:.2f}/{r['min_step_ms']:.2f}" for r in runs])
+    row("CPU time per step, rank 0 (ms)", [r["cpu_ms_per_step"] for r in runs])
     row("particle-steps / s", [r["particle_steps_per_second"] for r in runs])
+    row("  counting fluid only", [r["fluid_particle_steps_per_second"] for r in runs])
     row("pair interactions / step", [r["pairs_per_step"] for r in runs])
-    row("pair interactions / s", [r["pairs_per_second"] for r in runs])
+    row("pair interactions / s per core", [r["pairs_per_second_per_core"] for r in runs])
     names = list(dict.fromkeys(k for r in runs for k in r["kernels_ms"]))
     lines.append("ms per step by stage (mean over ranks):")
     for k in sorted(names, key=lambda k: -runs[0]["kernels_ms"].get(k, 0.0)):
@@ -212,6 +364,10 @@ def report(runs, efficiency, base, note):
     row("bytes exchanged / step", [r["bytes_per_step"] for r in runs])
     row("particles per rank", ["/".join(str(p["owned"]) for p in r["per_rank"]) for r in runs])
     row("peak memory per rank (MB)", ["/".join(f"{p['peak_memory_mb']:.0f}" for p in r["per_rank"]) for r in runs])
+    row("  before the scene (MB)", ["/".join(f"{p['memory_before_mb']:.0f}" for p in r["per_rank"]) for r in runs])
+    row("bytes / owned particle: total", [r["bytes_per_particle"] for r in runs])
+    row("  increment over before", [r["increment_bytes_per_particle"] for r in runs])
+    row("machine load (1-min avg)", [f"{r['load_average'][0]:.1f}-{r['load_average'][1]:.1f}" for r in runs])
     if efficiency is not None:
         n = runs[1]["ranks"]
         median = runs[0]["median_step_ms"] / (n * runs[1]["median_step_ms"])
@@ -225,31 +381,137 @@ def report(runs, efficiency, base, note):
     return "\n".join(lines)
 
 
+def scaling_table(single, multi):
+    """The O(N) table: one row per size, 1 rank and (if run) n ranks side by side."""
+    lines = ["O(N) scaling: best block per size",
+             f"{'fluid':>8} {'total':>8} {'steps':>6} {'1 rank ms/step':>15} {'ns/particle-step':>17} "
+             f"{'particle-steps/s':>17}" + (f" {'2 ranks ms/step':>16} {'efficiency':>10}" if multi else "")]
+    per = [r["seconds_per_particle_step"] for r in single]
+    for k, r in enumerate(single):
+        line = (f"{r['fluid_particles']:>8} {r['particles']:>8} {r['steps']:>6} {r['step_ms']:>15.2f} "
+                f"{1e9 * r['seconds_per_particle_step']:>17.1f} {r['particle_steps_per_second']:>17.3g}")
+        if multi:
+            m = multi[k]
+            line += f" {m['step_ms']:>16.2f} {r['seconds'] / (m['ranks'] * m['seconds']):>10.2f}"
+        lines.append(line)
+    lines.append(f"spread of the cost per particle-step (max/min over sizes): {max(per) / min(per):.2f}")
+    return "\n".join(lines)
+
+
+def targets(single, multi, start) -> list:
+    """Issue 6 targets that this bench's sizes allow to judge: (text, met or None)."""
+    out = []
+
+    def at(runs, n):
+        return next((r for r in runs or [] if r["fluid_particles"] == int(round(math.sqrt(n))) ** 2), None)
+
+    def say(text, ok):
+        out.append(f"{'met ' if ok else 'MISS'}  {text}")
+
+    r40 = at(single, 40000)
+    if r40:
+        say(f"1 rank, 40 000 fluid: {r40['particle_steps_per_second']:.3g} particle-steps/s "
+            f"(fluid only {r40['fluid_particle_steps_per_second']:.3g}) >= 2e6",
+            r40["particle_steps_per_second"] >= TARGETS["particle_steps_40k"])
+        say(f"vs PySPH: {r40['particle_steps_per_second'] / PYSPH_PARTICLE_STEPS:.1f}x its 4.7e5 particle-steps/s "
+            f"(>= 3x)", r40["particle_steps_per_second"] >= TARGETS["vs_pysph_steps"] * PYSPH_PARTICLE_STEPS)
+        say(f"vs PySPH: {r40['pairs_per_second_per_core'] / PYSPH_PAIRS_PER_CORE:.2f}x its 2.6e7 pair "
+            f"interactions/s per core (ordered pairs; >= 1.5x)",
+            r40["pairs_per_second_per_core"] >= TARGETS["vs_pysph_pairs"] * PYSPH_PAIRS_PER_CORE)
+    if single and len(single) > 1:
+        per = [r["seconds_per_particle_step"] for r in single]
+        say(f"O(N): cost per particle-step spread {max(per) / min(per):.2f} over {len(single)} sizes (<= 1.3)",
+            max(per) / min(per) <= TARGETS["o_n_spread"])
+    for n, rule in ((160000, "efficiency"), (10000, "faster")):
+        one, two = at(single, n), at(multi, n)
+        if one and two:
+            eff = one["seconds"] / (two["ranks"] * two["seconds"])
+            if rule == "efficiency":
+                say(f"{two['ranks']} ranks at 160 000: strong-scaling efficiency {eff:.2f} (>= 0.85)",
+                    eff >= TARGETS["efficiency_160k"])
+            else:
+                say(f"{two['ranks']} ranks at 10 000: {two['step_ms']:.2f} ms/step vs 1 rank {one['step_ms']:.2f} "
+                    f"(faster)", two["step_ms"] < one["step_ms"])
+    r640 = at(single, 640000)
+    if r640:
+        say(f"memory at 640 000, 1 rank: {r640['bytes_per_particle']:.0f} B/particle total, "
+            f"{r640['increment_bytes_per_particle']:.0f} B/particle over the interpreter+Numba baseline (<= 1 KB)",
+            r640["bytes_per_particle"] <= TARGETS["bytes_per_particle"])
+    m640 = at(multi, 640000)
+    if m640:
+        say(f"memory at 640 000, {m640['ranks']} ranks: {m640['bytes_per_particle']:.0f} B/owned particle total, "
+            f"{m640['increment_bytes_per_particle']:.0f} increment (<= 1 KB)",
+            m640["bytes_per_particle"] <= TARGETS["bytes_per_particle"])
+    if start and "first_step_seconds" in start:
+        say(f"cached start: {start['first_step_seconds']:.2f} s from process start to the first step (< 3 s)",
+            start["first_step_seconds"] < TARGETS["first_step_seconds"])
+    return out
+
+
+def parse_sizes(text) -> list:
+    try:
+        sizes = [int(v) for v in str(text).split(",") if v.strip()]
+    except ValueError:
+        raise PsphError(f"--particles: expected a number or comma-separated numbers, got {text!r}") from None
+    if not sizes:
+        raise PsphError("--particles: no size given")
+    for n in sizes:
+        if n < 100:
+            raise PsphError(f"--particles: must be >= 100 (got {n})")
+    return sizes
+
+
+def steps_for(n, steps, sizes):
+    """With several sizes, fewer steps for the larger ones (the same work per block, within 4x)."""
+    if len(sizes) == 1:
+        return steps
+    return max(5, min(steps, int(round(steps * min(sizes) * 4 / n))))
+
+
 def run_bench(args, comm) -> int:
-    n, steps = int(args.particles), int(args.steps)
-    if n < 100:
-        raise PsphError(f"--particles: must be >= 100 (got {n})")
+    sizes = list(SCALING_SIZES) if getattr(args, "scaling", False) else parse_sizes(args.particles)
+    steps, repeat = int(args.steps), int(getattr(args, "repeat", None) or 3)
     if steps < 1:
         raise PsphError(f"--steps: must be >= 1 (got {steps})")
+    if repeat < 1:
+        raise PsphError(f"--repeat: must be >= 1 (got {repeat})")
     child = os.environ.get(CHILD_ENV) == "1"
     ranks_wanted = int(getattr(args, "np", None) or 2)
-    mine = measure(n, steps, comm)
-    runs, note, base, efficiency = [mine], None, None, None
+    mine = [measure(n, steps_for(n, steps, sizes), comm, repeat) for n in sizes]
+    multi, note, base, start = None, None, None, None
     if not child and comm.size == 1 and ranks_wanted > 1:
-        other, note = relaunch(n, steps, ranks_wanted)
-        if other is not None:
-            runs.append(other)
-            efficiency = mine["seconds"] / (other["ranks"] * other["seconds"])
-        elif "failed" in note:
+        multi, note = relaunch(sizes, steps, ranks_wanted, repeat)
+        if multi is None and "failed" in note:
             print(f"psph: error: bench: {note}", file=sys.stderr)
             return 1
     if not child and comm.rank == 0:
         base = baseline()
+        start = startup()
     if comm.rank == 0:
-        result = dict(runs=runs, efficiency=efficiency, baseline=base, note=note)
+        result = dict(runs=mine, multi=multi, baseline=base, startup=start, note=note,
+                      efficiency=[a["seconds"] / (b["ranks"] * b["seconds"]) for a, b in zip(mine, multi)]
+                      if multi else None)
         if not child:
-            print(report(runs, efficiency, base, note), flush=True)
+            for k, r in enumerate(mine):
+                pair = [r] + ([multi[k]] if multi else [])
+                eff = result["efficiency"][k] if multi else None
+                print(report(pair, eff, base if k == len(mine) - 1 else None, note), flush=True)
+                print()
+            if len(mine) > 1:
+                print(scaling_table(mine, multi))
+            if start and "runs" in start:
+                s = start["runs"][-1]
+                print(f"start-up (fresh process, cached kernels): imports {s['imports']:.2f} s, heated-box built "
+                      f"{s['built']:.2f} s, first step done {s['first_step']:.2f} s after process start")
+            checks = targets(mine, multi, start)
+            if checks:
+                print("issue 6 targets:\n  " + "\n  ".join(checks), flush=True)
         if args.json:
+            result["targets"] = targets(mine, multi, start)
             with open(args.json, "w") as f:
                 json.dump(result, f, indent=2)
     return 0
+
+
+if __name__ == "__main__":
+    first_step_probe()
