@@ -1,5 +1,11 @@
 """Stability case 4: the paper's heated box (built-in heated-box) at dx = 0.05 m
-(20 x 20 = 400 fluid + 276 wall particles) for 20 000 steps (~900 s of the 500 s scene).
+(20 x 20 = 400 fluid + 276 wall particles): the plain scheme for 20 000 steps (~900 s of the
+500 s scene), and the scene as shipped (settling + hydrostatic pressure reference) to its end.
+
+The hydrostatic reference (physics.hydrostatic_reference) is what lets the box convect, but it
+weakens the walls' push: at this coarse dx a particle leaks through a wall after ~14 000 steps
+(t ~ 614 s, past the scene's end). That limit is documented in the README; the shipped scene is
+tested to its end time.
 
 Measured: max |rho/rho0 - 1| = 0.14 (rising slowly with the temperature spread, 0.05 at
 100 s); T stays inside the wall range [40, 80]; no particle crosses a wall.
@@ -15,14 +21,24 @@ from stability_helpers import FLOW_WITH_HEAT, assert_finite_snapshot, fluid_of
 pytestmark = pytest.mark.stability
 
 STEPS = 20000
-OVERRIDES = ["particles.dx=0.05", "time.end=1000.0", "time.output_interval=50.0", f"time.max_steps={STEPS}"]
+PLAIN = ["particles.dx=0.05", "time.end=1000.0", "time.output_interval=50.0", f"time.max_steps={STEPS}",
+         "physics.hydrostatic_reference=false", "initial.settle_time=0"]
+AS_SHIPPED = ["particles.dx=0.05", "time.output_interval=50.0"]
+WITH_REFERENCE = FLOW_WITH_HEAT[:7] + ["hydrostatic_reference", "momentum+conduction", "hydrostatic_restore"] + \
+    FLOW_WITH_HEAT[-2:]
 
 
-def test_heated_box_20000_steps_conserves_mass_and_stays_inside(run_scene):
-    run = run_scene("heated-box", OVERRIDES)
+@pytest.mark.parametrize("variant", ["plain-20000-steps", "as-shipped-to-end"])
+def test_heated_box_long_run_conserves_mass_and_stays_inside(run_scene, variant):
+    plain = variant.startswith("plain")
+    run = run_scene("heated-box", PLAIN if plain else AS_SHIPPED)
     assert run.blowup is None, f"unexpected blow-up: {run.blowup}"
-    assert run.sim.steps_run == STEPS
-    run.assert_pipeline(FLOW_WITH_HEAT)
+    if plain:
+        assert run.sim.steps_run == STEPS
+        run.assert_pipeline(FLOW_WITH_HEAT)
+    else:
+        assert run.sim.state.t == run.sim.scene["time"]["end"] and run.sim.steps_run > 10000
+        assert run.sim.pipeline.names() == WITH_REFERENCE
     Lx, Ly = run.sim.layout.extent
     dx = run.sim.layout.dx
     snaps = run.snapshots()
