@@ -245,12 +245,15 @@ def test_defaults_filled_and_numbers_are_floats():
     assert s["walls"]["left"] == {"type": "adiabatic", "kappa": None}
     assert s["bodies"] == []
     assert s["eos"] == {"law": "morris", "c0": 1.0, "p_background": 0.0} and type(s["eos"]["c0"]) is float
-    assert s["physics"] == {"motion": True, "conduction": True, "gravity": [0.0, 0.0]}
+    assert s["physics"] == {"motion": True, "conduction": True, "gravity": [0.0, 0.0], "hydrostatic_reference": False,
+                            "boussinesq": {"beta": 0.0, "T0": 60.0, "hydrostatic": False}}
     assert s["time"] == {"end": 10.0, "output_interval": 1.0, "dt": 0.0, "viscous": 0.125, "cfl": 0.25,
                          "force": 0.25, "conduction": 0.25, "max_steps": 0}
     assert s["checks"] == {"density_band": [0.5, 2.0]}
+    assert s["stabilisers"] == {"delta_sph": 0.0, "shifting": 0.0}
+    assert all(v is None for v in s["flow"].values())      # no [flow]: nothing is derived
     assert list(s) == ["name", "description", "domain", "particles", "material", "initial", "walls",
-                       "bodies", "eos", "physics", "time", "checks"]
+                       "bodies", "eos", "physics", "time", "stabilisers", "checks", "flow"]
 
 
 def test_validate_does_not_mutate_and_is_idempotent():

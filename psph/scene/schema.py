@@ -209,11 +209,11 @@ SCHEMA = table({
                           "density) or 'boussinesq' (constant density plus body force) (default 'expansion')",
                           choices=("expansion", "boussinesq"), optional=True),
         "expansion": field("number", "beta dT, the relative density difference of hot and cold fluid "
-                           "(default 0.05)", gt=0.0, lt=1.0, optional=True),
+                           "(default 0.1)", gt=0.0, lt=1.0, optional=True),
         "mach": field("number", "Mach number of the estimated peak speed 0.25 sqrt(Ra Pr) alpha/L (default 0.1)",
                       gt=0.0, optional=True),
         "compression": field("number", "largest density change by the fluid's weight (or buoyancy head), "
-                             "w H / c0^2 (default 0.05)", gt=0.0, lt=1.0, optional=True),
+                             "w H / c0^2 (default 0.02)", gt=0.0, lt=1.0, optional=True),
         "c0": field("number", "sound speed (absent: derived from mach and compression)", units="m/s", gt=0.0,
                     optional=True),
     }, "natural convection parametrised by Ra and Pr (only with flow.rayleigh)"),

@@ -30,13 +30,20 @@ from psph.particles import FLUID
 from psph.scene import load_scene
 from psph.sph.kernels import KERNELS
 from psph.studies.references import find_reference
+from psph.studies.measures import cavity_reference
+
+# heated cavity (de Vahl Davis), scored by psph.studies.measures: err_max = |relative Nu error|,
+# err_l2 = the worse relative velocity-maximum error
+CAVITY_COLUMNS = ("Nu", "err_Nu", "u_max", "err_u", "v_max", "err_v")
 
 COLUMNS = ("run", "dx", "h", "kernel", "dt_safety", "end_time", "particles", "material_particles", "ranks",
            "steps", "dt_last", "wall_s", "particle_steps_per_s", "reference", "err_max", "err_l2",
-           "err_centre_line", "n_measured", "status", "pareto")
+           "err_centre_line", "n_measured", "status", "pareto") + CAVITY_COLUMNS
 ERROR_MEASURES = ("err_max", "err_l2", "err_centre_line")
 MEASURE_LABELS = {"err_max": "max |T - T_exact|", "err_l2": "RMS (L2) error",
                   "err_centre_line": "centre-line max error"}
+CAVITY_LABELS = {"err_max": "|Nu / Nu_ref - 1|", "err_l2": "max |u_max / ref - 1|, |v_max / ref - 1|",
+                 "err_centre_line": "-"}
 UNSTABLE_MARGIN = 0.01   # T leaving the initial range by this fraction of it breaks the maximum principle
 PARETO_TIE = 0.01        # errors within 1 % count as equal when deciding which runs dominate
 
@@ -165,7 +172,7 @@ def run_one(index, setting, case, keys, overrides, end_time, comm, out_dir):
     found = find_reference(scene, sim.layout)
     P = sim.layout.particles
     mat = P["kind"] == FLUID
-    T_lo, T_hi = float(P["T"][mat].min()), float(P["T"][mat].max())
+    T_lo, T_hi = float(P["T"].min()), float(P["T"].max())   # fixed walls and bodies bound T too
     status = "ok"
     try:
         sim.run()
@@ -178,7 +185,7 @@ def run_one(index, setting, case, keys, overrides, end_time, comm, out_dir):
                ranks=comm.size, steps=sim.steps_run, dt_last=sim.state.dt, wall_s=wall,
                particle_steps_per_s=sim.n_total * sim.steps_run / max(wall, 1e-12),
                reference=found[0] if found else "", status=status, pareto="")
-    for k in ERROR_MEASURES + ("n_measured",):
+    for k in ERROR_MEASURES + ("n_measured",) + CAVITY_COLUMNS:
         row[k] = math.nan if k != "n_measured" else 0
     if comm.rank == 0:
         x, y, T = fields["x"], fields["y"], fields["T"]
@@ -189,6 +196,12 @@ def run_one(index, setting, case, keys, overrides, end_time, comm, out_dir):
             comparison = found[1]
             row.update(comparison.errors(x, y, T, sim.state.t))
             row["err_centre_line"] = _centre_line_errors(comparison, x, y, T, sim.state.t, setting.dx)
+        cavity = cavity_reference(scene)
+        if cavity is not None:
+            m = cavity.score(os.path.join(run_dir, "snapshots.h5"))
+            row.update(reference=cavity.name, Nu=m["Nu_hot"], err_Nu=m["err_Nu"], u_max=m["u_max"],
+                       err_u=m["err_u"], v_max=m["v_max"], err_v=m["err_v"], err_max=abs(m["err_Nu"]),
+                       err_l2=max(abs(m["err_u"]), abs(m["err_v"])))
     return row
 
 
@@ -296,6 +309,7 @@ def plot_study(path, rows, case, reference_text, end_time, ranks):
     from matplotlib.lines import Line2D
 
     have_errors = any(math.isfinite(r["err_max"]) for r in rows)
+    labels = CAVITY_LABELS if any(r["reference"] == "de-vahl-davis" for r in rows) else MEASURE_LABELS
     measures = ("err_max", "err_l2") if have_errors else ()
     fig = Figure(figsize=(13.0 if have_errors else 7.0, 5.8), dpi=110)
     FigureCanvasAgg(fig)
@@ -341,8 +355,8 @@ def plot_study(path, rows, case, reference_text, end_time, ranks):
         _tidy_log_axis(ax.yaxis, [r[measure] for r in ok])
         ax.margins(x=0.12, y=0.08)
         ax.set_xlabel("wall time per run [s]")
-        ax.set_ylabel(f"{MEASURE_LABELS[measure]} [°C]")
-        ax.set_title(MEASURE_LABELS[measure] + "  (labels: dx in mm)", fontsize=10)
+        ax.set_ylabel(labels[measure] + (" [°C]" if labels is MEASURE_LABELS else ""))
+        ax.set_title(labels[measure] + "  (labels: dx in mm)", fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(handles=handles, fontsize=8.5, loc="best", framealpha=0.9,
                   title="order = slope of log error vs log dx", title_fontsize=8)
@@ -389,7 +403,8 @@ def run_study(args, comm):
         if not reference_text and row["reference"]:
             from psph.scene.layout import build_layout
             scene = load_scene_with(args.scene, overrides, st, keys, end_time)
-            reference_text = find_reference(scene, build_layout(scene))[1].description
+            found = find_reference(scene, build_layout(scene))
+            reference_text = found[1].description if found else cavity_reference(scene).description
         err = f", err max {row['err_max']:.4g} C" if math.isfinite(row["err_max"]) else ""
         say(f"  [{i + 1}/{len(settings)}] dx {st.dx:.6g} m, {st.kernel}, dt-safety {st.safety:g}: "
             f"{row['particles']} particles, {row['steps']} steps, {row['wall_s']:.3g} s{err} ({row['status']})")
@@ -405,7 +420,8 @@ def run_study(args, comm):
             for measure in ERROR_MEASURES:
                 orders = observed_orders(rows, measure)
                 if orders:
-                    print(f"observed order in dx ({MEASURE_LABELS[measure]}): " +
+                    label = (CAVITY_LABELS if cavity_reference(base) else MEASURE_LABELS)[measure]
+                    print(f"observed order in dx ({label}): " +
                           ", ".join(f"{k} dt-safety {s:g}: {p:.2f}" for (k, s), p in sorted(orders.items())))
         else:
             print("no analytic reference for this scene: cost only")

@@ -1,0 +1,439 @@
+"""Cavity measures from a snapshot (`python -m psph measure OUT nusselt|velocity|all`).
+
+Nusselt number at a heated wall, by the flux method: the heat that flows between the wall's
+particles and the fluid is computed with the solver's own conduction pair term (psph.physics.
+conduction.conduction_pair, with the same kernel, eta^2 and lattice calibration), i.e. exactly the
+heat the scheme moved in that state. With Q the heat per unit depth leaving the hot wall,
+
+    Nu = Q L / (kappa dT H)          (the wall-averaged -dT/dx L / dT),
+
+L = domain width, H = height, kappa the fluid conductivity. The cold wall's Nu is the heat it takes
+out, the same way; in a steady state the two agree, so their difference tells how steady the
+snapshot is. The wall particles of a side wall include the corner blocks (the side walls own the
+corners, psph.scene.layout), so the heat through the corners is counted where the solver puts it.
+The local Nu(y) is the flux binned by the wall particles' height, per unit wall length.
+
+Velocity maxima on the mid-lines (de Vahl Davis 1983): u along the vertical mid-line x = L/2 and
+v along the horizontal mid-line y = H/2, interpolated from the fluid particles by a kernel-weighted
+quadratic least-squares fit (moving least squares, weights W of the scene's kernel and h): it
+reproduces a quadratic field exactly, so the peak of a profile is not flattened the way a Shepard
+(kernel-average) interpolation flattens it, by ~ h^2 |u''| (7 % at h = L/12); needs no wall
+particles (Shepard is the fallback where fewer than MLS_MIN particles are in reach). Sampled at
+SAMPLES points and refined by a parabola through the largest sample and its neighbours; in units
+alpha/L with positions in units of L.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import tomllib
+
+import numpy as np
+from numba import njit
+
+from psph.errors import PsphError
+from psph.physics.conduction import ETA2_OVER_H2, conduction_pair
+from psph.sph.kernels import KERNELS, SUPPORT, kernel_f, kernel_w, lattice_laplacian_ratio, normalisation
+from psph.studies.references import DE_VAHL_DAVIS_1983, de_vahl_davis
+
+SAMPLES = 801
+MLS_MIN = 10      # particles in reach for a quadratic fit (6 unknowns)
+FLUID, WALL = 0, 1
+QUANTITIES = ("nusselt", "velocity", "all")
+
+
+# --------------------------------------------------------------------------- kernels
+@njit(cache=True)
+def wall_heat_flow(xf, yf, Tf, nf, kappa_f, xw, yw, Tw, nw, kappa_w, kernel, h, sigma, support2, eta2, per_wall):
+    """Heat per unit time flowing from the wall particles (w) into the fluid particles (f), using the
+    solver's conduction pair term (uncalibrated: multiply by the conduction scale). per_wall[j]
+    receives wall particle j's share. Brute force: only particles near one wall are passed."""
+    inv_h = 1.0 / h
+    total = 0.0
+    for j in range(xw.shape[0]):
+        share = 0.0
+        for i in range(xf.shape[0]):
+            dx = xf[i] - xw[j]
+            dy = yf[i] - yw[j]
+            r2 = dx * dx + dy * dy
+            if r2 >= support2:
+                continue
+            F = kernel_f(kernel, (r2 ** 0.5) * inv_h, sigma, h)
+            share += conduction_pair(F, r2, eta2, kappa_f, kappa_w, Tf[i], Tw[j], nf[i], nw[j])
+        per_wall[j] = share
+        total += share
+    return total
+
+
+@njit(cache=True)
+def shepard_interpolate(px, py, x, y, v, kernel, h, sigma, support2, out):
+    """out[k] = sum_j v_j W(p_k - r_j) / sum_j W(p_k - r_j) (nan where no particle is in reach)."""
+    inv_h = 1.0 / h
+    for k in range(px.shape[0]):
+        sw = 0.0
+        sv = 0.0
+        for j in range(x.shape[0]):
+            dx = px[k] - x[j]
+            dy = py[k] - y[j]
+            r2 = dx * dx + dy * dy
+            if r2 < support2:
+                w = kernel_w(kernel, (r2 ** 0.5) * inv_h, sigma)
+                sw += w
+                sv += v[j] * w
+        out[k] = sv / sw if sw > 0.0 else np.nan
+
+
+# --------------------------------------------------------------------------- the cavity of a scene
+class Cavity:
+    """What the measures need to know about a cavity scene (validated dict or resolved TOML)."""
+
+    def __init__(self, scene: dict):
+        walls = scene["walls"]
+        sides = {s: walls[s] for s in ("left", "right")}
+        if any(w.get("type") != "fixed" for w in sides.values()) or walls["left"]["T"] == walls["right"]["T"]:
+            raise PsphError("measure: the scene is not a heated cavity (walls.left and walls.right must be "
+                            "type 'fixed' at different temperatures)")
+        self.scene = scene
+        self.L, self.H = (float(v) for v in scene["domain"]["size"])
+        T_left, T_right = float(walls["left"]["T"]), float(walls["right"]["T"])
+        self.hot, self.cold = ("left", "right") if T_left > T_right else ("right", "left")
+        self.T = {"left": T_left, "right": T_right}
+        self.dT = abs(T_left - T_right)
+        mat = scene["material"]
+        self.kappa = float(mat["kappa"])
+        self.alpha = self.kappa / (float(mat["rho0"]) * float(mat["cp"]))
+        self.wall_kappa = {s: math.inf if sides[s].get("kappa") is None else float(sides[s]["kappa"])
+                           for s in sides}
+        p = scene["particles"]
+        self.dx = float(p["dx"])
+        self.h = float(p["h_over_dx"]) * self.dx
+        self.kernel = KERNELS[p["kernel"]]
+        self.sigma = normalisation(self.kernel, 2, self.h)
+        self.support2 = (SUPPORT * self.h) ** 2
+        self.conduction_scale = 1.0 / lattice_laplacian_ratio(self.kernel, float(p["h_over_dx"]), ETA2_OVER_H2)
+        flow = scene.get("flow") or {}
+        self.rayleigh = flow.get("rayleigh")
+        self.prandtl = flow.get("prandtl", 0.71) if self.rayleigh is not None else None
+        self.variant = flow.get("buoyancy", "expansion") if self.rayleigh is not None else (
+            "boussinesq" if (scene["physics"].get("boussinesq") or {}).get("beta") else scene["eos"]["law"])
+
+    def reference(self) -> dict | None:
+        """de Vahl Davis (1983) row for this Ra (Pr = 0.71 only), or None."""
+        if self.rayleigh is None or not math.isclose(float(self.prandtl), DE_VAHL_DAVIS_1983["Pr"], rel_tol=1e-9):
+            return None
+        try:
+            return de_vahl_davis(float(self.rayleigh))
+        except KeyError:
+            return None
+
+    # -- Nusselt
+    def wall_flux(self, fields, side):
+        """(Q into the fluid from wall `side`, wall particle y, their shares): heat per unit depth and time."""
+        x, y, kind = fields["x"], fields["y"], fields["kind"]
+        reach = SUPPORT * self.h
+        if side == "left":
+            wall = (kind == WALL) & (x < 0.0)
+            near = (kind == FLUID) & (x < reach)
+        else:
+            wall = (kind == WALL) & (x > self.L)
+            near = (kind == FLUID) & (x > self.L - reach)
+        n = fields["rho"] / fields["m"]
+        T = fields["T"]
+        share = np.zeros(int(wall.sum()))
+        total = wall_heat_flow(x[near], y[near], T[near], n[near], self.kappa, x[wall], y[wall], T[wall], n[wall],
+                               self.wall_kappa[side], self.kernel, self.h, self.sigma, self.support2,
+                               ETA2_OVER_H2 * self.h * self.h, share)
+        return self.conduction_scale * total, y[wall], self.conduction_scale * share
+
+    def nusselt(self, fields) -> dict:
+        scale = self.L / (self.kappa * self.dT * self.H)
+        q_hot, y_hot, share = self.wall_flux(fields, self.hot)
+        q_cold, _, _ = self.wall_flux(fields, self.cold)
+        rows = int(round(self.H / self.dx))
+        bins = np.clip(np.floor(y_hot / self.dx).astype(np.int64), 0, rows - 1)
+        local = np.bincount(bins, weights=share, minlength=rows) / self.dx * self.L / (self.kappa * self.dT)
+        return dict(Nu_hot=q_hot * scale, Nu_cold=-q_cold * scale,
+                    local_y=(np.arange(rows) + 0.5) * self.dx / self.L, local_Nu=local)
+
+    # -- velocities
+    def _line(self, fields, along_y: bool, component: str):
+        fluid = fields["kind"] == FLUID
+        s = np.linspace(0.0, self.H if along_y else self.L, SAMPLES)
+        px = np.full(SAMPLES, 0.5 * self.L) if along_y else s
+        py = s if along_y else np.full(SAMPLES, 0.5 * self.H)
+        x, y, v = fields["x"][fluid], fields["y"][fluid], fields[component][fluid]
+        out = np.empty(SAMPLES)
+        shepard_interpolate(px, py, x, y, v, self.kernel, self.h, self.sigma, self.support2, out)
+        reach = SUPPORT * self.h
+        band = np.abs((x if along_y else y) - (px[0] if along_y else py[0])) < reach
+        x, y, v = x[band], y[band], v[band]
+        for k in range(SAMPLES):
+            dx, dy = (x - px[k]) / self.h, (y - py[k]) / self.h
+            r2 = dx * dx + dy * dy
+            near = r2 < SUPPORT**2
+            if np.count_nonzero(near) < MLS_MIN:
+                continue
+            dx, dy = dx[near], dy[near]
+            w = np.sqrt(np.array([kernel_w(self.kernel, q, self.sigma) for q in np.sqrt(r2[near])]))
+            basis = np.stack([np.ones_like(dx), dx, dy, dx * dx, dx * dy, dy * dy], axis=1) * w[:, None]
+            coef, _, rank, _ = np.linalg.lstsq(basis, v[near] * w, rcond=1e-10)
+            if rank == 6:
+                out[k] = coef[0]
+        return s, out / (self.alpha / self.L)
+
+    @staticmethod
+    def _peak(s, values, sign):
+        """(extreme value, position) of sign * values: parabola through the best sample and its neighbours."""
+        v = np.where(np.isfinite(values), sign * values, -np.inf)
+        k = int(np.argmax(v))
+        if 0 < k < len(s) - 1 and np.isfinite(v[k - 1]) and np.isfinite(v[k + 1]):
+            a, b, c = v[k - 1], v[k], v[k + 1]
+            curvature = a - 2.0 * b + c
+            if curvature < 0:
+                shift = 0.5 * (a - c) / curvature
+                return sign * (b - 0.25 * (a - c) * shift), s[k] + shift * (s[1] - s[0])
+        return sign * v[k], s[k]
+
+    def velocity(self, fields) -> dict:
+        y, u = self._line(fields, along_y=True, component="vx")
+        x, v = self._line(fields, along_y=False, component="vy")
+        out = {}
+        for name, s, values, where, unit in (("u", y, u, "y", self.L), ("v", x, v, "x", self.L)):
+            hi, s_hi = self._peak(s, values, +1)
+            lo, s_lo = self._peak(s, values, -1)
+            out.update({f"{name}_max": hi, f"{where}_{name}_max": s_hi / unit,
+                        f"{name}_min": lo, f"{where}_{name}_min": s_lo / unit})
+        out["profiles"] = dict(y=y / self.L, u=u, x=x / self.L, v=v)
+        return out
+
+
+# --------------------------------------------------------------------------- snapshots and runs
+def _h5_path(out):
+    return out if str(out).endswith(".h5") else os.path.join(out, "snapshots.h5")
+
+
+def read_state(out, index=-1):
+    """(fields, attrs, scene dict) of one complete snapshot of a run."""
+    from psph.io.snapshots import read_snapshot
+    fields, attrs = read_snapshot(_h5_path(out), index)
+    try:
+        scene = tomllib.loads(attrs["scene"])
+    except (KeyError, tomllib.TOMLDecodeError) as exc:
+        raise PsphError(f"{_h5_path(out)}: the snapshot file has no readable scene ({exc})") from None
+    return fields, attrs, scene
+
+
+def complete_indices(out):
+    from psph.io.snapshots import list_steps
+    return [i for i, _, _, done in list_steps(_h5_path(out)) if done]
+
+
+def measure(out, quantity="all", index=-1, average=1) -> dict:
+    """Measures of one run (mean over the `average` complete snapshots ending at `index`)."""
+    indices = complete_indices(out)
+    if not indices:
+        raise PsphError(f"{_h5_path(out)}: no complete snapshot")
+    try:
+        pos = indices.index(indices[index]) if index < 0 else indices.index(index)
+    except (IndexError, ValueError):
+        raise PsphError(f"--step {index}: no such complete snapshot (there are {len(indices)})") from None
+    chosen = indices[max(0, pos - max(1, average) + 1): pos + 1]
+    samples = []
+    for i in chosen:
+        fields, attrs, scene = read_state(out, i)
+        cav = Cavity(scene)
+        m = dict(time=float(attrs["time"]), step=int(attrs["step"]))
+        if quantity in ("nusselt", "all"):
+            m.update({k: v for k, v in cav.nusselt(fields).items() if not k.startswith("local")})
+        if quantity in ("velocity", "all"):
+            m.update({k: v for k, v in cav.velocity(fields).items() if k != "profiles"})
+        samples.append(m)
+    result = {k: float(np.mean([s[k] for s in samples])) for k in samples[-1] if k not in ("time", "step")}
+    result.update(time=samples[-1]["time"], step=samples[-1]["step"], averaged=len(samples),
+                  t_first=samples[0]["time"])
+    result.update(run_facts(out, scene, cav))
+    ref = cav.reference()
+    if ref is not None:
+        result.update(reference_errors(result, ref))
+    return result
+
+
+def run_facts(out, scene, cav) -> dict:
+    """Resolution, variant and cost of a run (run.json when the run wrote one)."""
+    from psph.scene.derive import describe
+    facts = dict(run=os.path.basename(os.path.normpath(os.path.dirname(_h5_path(out)))), Ra=cav.rayleigh,
+                 Pr=cav.prandtl, variant=cav.variant, dx=cav.dx, cells=int(round(cav.L / cav.dx)),
+                 kernel=scene["particles"]["kernel"], h_over_dx=float(scene["particles"]["h_over_dx"]))
+    try:
+        q = describe(scene)
+    except (KeyError, TypeError, ValueError):
+        q = None
+    if q is not None:
+        facts.update(c0=q["c0"], mach=q["mach"], compression=q["compression"])
+    log_path = os.path.join(os.path.dirname(_h5_path(out)), "run.json")
+    if os.path.exists(log_path):
+        with open(log_path) as f:
+            log = json.load(f)
+        facts.update(particles=log.get("particles", {}).get("total"), steps=log.get("steps"),
+                     wall_s=log.get("wall_seconds"), status=log.get("status"), ranks=log.get("ranks"))
+    return facts
+
+
+REF_KEYS = {"Nu_hot": "Nu_mean", "u_max": "u_max_vertical_midline", "v_max": "v_max_horizontal_midline"}
+ERR_NAMES = {"Nu_hot": "err_Nu", "u_max": "err_u", "v_max": "err_v"}
+
+
+def reference_errors(result: dict, ref: dict) -> dict:
+    out = {"ref_Nu": ref["Nu_mean"], "ref_u_max": ref["u_max_vertical_midline"],
+           "ref_v_max": ref["v_max_horizontal_midline"]}
+    for key, ref_key in REF_KEYS.items():
+        if key in result:
+            out[ERR_NAMES[key]] = (result[key] - ref[ref_key]) / ref[ref_key]
+    return out
+
+
+def history(out, quantity="nusselt"):
+    """One row of measures per complete snapshot (to judge whether the run is steady)."""
+    rows = []
+    for i in complete_indices(out):
+        fields, attrs, scene = read_state(out, i)
+        cav = Cavity(scene)
+        row = dict(index=i, time=float(attrs["time"]))
+        if quantity in ("nusselt", "all"):
+            row.update({k: v for k, v in cav.nusselt(fields).items() if not k.startswith("local")})
+        if quantity in ("velocity", "all"):
+            row.update({k: v for k, v in cav.velocity(fields).items() if k != "profiles"})
+        rows.append(row)
+    return rows
+
+
+# --------------------------------------------------------------------------- the command
+COLUMNS = ("run", "Ra", "variant", "dx", "cells", "kernel", "h_over_dx", "c0", "mach", "particles", "steps",
+           "wall_s", "time", "averaged", "Nu_hot", "Nu_cold", "ref_Nu", "err_Nu", "u_max", "y_u_max", "ref_u_max",
+           "err_u", "v_max", "x_v_max", "ref_v_max", "err_v", "status")
+
+
+def _fmt(v):
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return "" if math.isnan(v) else f"{v:.6g}"
+    return str(v)
+
+
+def format_rows(rows, columns):
+    cols = [c for c in columns if any(c in r for r in rows)]
+    text = [[_fmt(r.get(c)) for c in cols] for r in rows]
+    widths = [max(len(c), *(len(t[i]) for t in text)) for i, c in enumerate(cols)]
+    lines = ["  ".join(c.rjust(w) for c, w in zip(cols, widths))]
+    lines += ["  ".join(v.rjust(w) for v, w in zip(t, widths)) for t in text]
+    return "\n".join(lines)
+
+
+def write_csv(path, rows, columns=COLUMNS):
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(columns)
+        for r in rows:
+            w.writerow([_fmt(r.get(c)) for c in columns])
+
+
+def plot_rows(path, rows):
+    """Measured / de Vahl Davis for Nu, u_max and v_max per run, with the target bands."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    rows = [r for r in rows if "err_Nu" in r]
+    fig = Figure(figsize=(11.0, 4.6), dpi=110)
+    FigureCanvasAgg(fig)
+    targets = {"err_Nu": lambda Ra: 0.04 if Ra >= 1e5 else 0.02, "err_u": lambda Ra: 0.05, "err_v": lambda Ra: 0.05}
+    titles = {"err_Nu": "Nu (hot wall)", "err_u": "u max on x = L/2", "err_v": "v max on y = L/2"}
+    markers = {"expansion": "o", "boussinesq": "s"}
+    colours = {1e3: "tab:blue", 1e4: "tab:orange", 1e5: "tab:green", 1e6: "tab:red"}
+    for k, key in enumerate(("err_Nu", "err_u", "err_v")):
+        ax = fig.add_subplot(1, 3, k + 1)
+        for r in rows:
+            if key not in r:
+                continue
+            x = r.get("wall_s") or float("nan")
+            ax.plot(x, 100 * r[key], markers.get(r["variant"], "^"), color=colours.get(r["Ra"], "k"), ms=8,
+                    markeredgecolor="black", markeredgewidth=0.6)
+            ax.annotate(f"{r['cells']}", (x, 100 * r[key]), textcoords="offset points", xytext=(5, 4), fontsize=7)
+        for Ra in sorted({r["Ra"] for r in rows}):
+            band = 100 * targets[key](Ra)
+            ax.axhspan(-band, band, color=colours.get(Ra, "k"), alpha=0.08)
+        ax.axhline(0.0, color="black", lw=0.8)
+        ax.set_xscale("log")
+        ax.set_xlabel("wall time per run [s]")
+        ax.set_ylabel("(measured - de Vahl Davis) / de Vahl Davis [%]")
+        ax.set_title(titles[key], fontsize=10)
+        ax.grid(True, which="both", alpha=0.3)
+    from matplotlib.lines import Line2D
+    handles = [Line2D([], [], marker=m, linestyle="", color="0.5", markeredgecolor="black", label=v)
+               for v, m in markers.items()]
+    handles += [Line2D([], [], marker="o", linestyle="", color=c, label=f"Ra = {Ra:g}")
+                for Ra, c in colours.items() if any(r["Ra"] == Ra for r in rows)]
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8.5, frameon=False)
+    fig.suptitle("psph cavity vs de Vahl Davis (1983), Pr = 0.71; shaded: targets (Nu 2 %, 4 % at Ra 1e5; "
+                 "velocity 5 %); labels: particles across L", fontsize=10)
+    fig.tight_layout(rect=(0, 0.06, 1, 0.95))
+    fig.savefig(path)
+    return path
+
+
+def run_measure(args, comm) -> int:
+    if comm.rank != 0:
+        return 0
+    rows = []
+    for out in args.out:
+        if args.history:
+            hist = history(out, args.quantity)
+            print(f"{out}:")
+            print(format_rows(hist, ("index", "time", "Nu_hot", "Nu_cold", "u_max", "v_max")))
+            continue
+        rows.append(measure(out, args.quantity, args.step, args.average))
+    if not rows:
+        return 0
+    print(format_rows(rows, COLUMNS))
+    if any("err_Nu" in r or "err_u" in r for r in rows):
+        print("reference: " + DE_VAHL_DAVIS_1983["source"] + "; err = (measured - reference) / reference; "
+              "velocities in alpha/L, positions in L")
+    if args.csv:
+        write_csv(args.csv, rows)
+        print(f"wrote {args.csv}")
+    if args.png:
+        print(f"wrote {plot_rows(args.png, rows)}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=2, default=float)
+    return 0
+
+
+# --------------------------------------------------------------------------- the study hook
+class CavityReference:
+    """Scores a study run of a cavity scene against de Vahl Davis (psph.studies.study)."""
+    name = "de-vahl-davis"
+
+    def __init__(self, cavity: Cavity, ref: dict):
+        self.cavity, self.ref = cavity, ref
+        self.description = (f"de Vahl Davis (1983) cavity, Ra = {cavity.rayleigh:g}, Pr = 0.71: Nu = "
+                            f"{ref['Nu_mean']:g}, u max = {ref['u_max_vertical_midline']:g}, v max = "
+                            f"{ref['v_max_horizontal_midline']:g} alpha/L ({cavity.variant})")
+
+    def score(self, h5path) -> dict:
+        m = measure(h5path, "all")
+        return {k: m[k] for k in ("Nu_hot", "Nu_cold", "err_Nu", "u_max", "err_u", "v_max", "err_v")}
+
+
+def cavity_reference(scene) -> CavityReference | None:
+    """A CavityReference when the scene is a tabulated de Vahl Davis cavity (flow.rayleigh 1e3..1e6, Pr 0.71)."""
+    if (scene.get("flow") or {}).get("rayleigh") is None:
+        return None
+    try:
+        cav = Cavity(scene)
+    except PsphError:
+        return None
+    ref = cav.reference()
+    return CavityReference(cav, ref) if ref is not None else None
