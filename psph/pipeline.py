@@ -14,7 +14,6 @@ Only the stages a scene calls for are in its pipeline:
 import math
 import time
 
-import numpy as np
 
 from psph.particles import ALL_FIELDS, FLUID, PERSISTENT, GrowingBuffers
 from psph.physics import boundaries, conduction, density, eos, integrate, momentum, rates, stabilisers
@@ -373,12 +372,10 @@ class Pipeline:
 
 def scene_physics(scene, layout):
     """Which effects this scene calls for."""
-    P = layout.particles
-    fluid = P["kind"] == FLUID
     motion = bool(scene["physics"]["motion"])
-    heat = bool(scene["physics"]["conduction"]) and bool(np.any(P["kappa"][fluid] > 0))
-    viscous = motion and bool(np.any(P["mu"] > 0))
-    boundaries_present = bool(np.any(~fluid))
+    heat = bool(scene["physics"]["conduction"]) and layout.fluid_kappa_max > 0
+    viscous = motion and layout.mu_max > 0
+    boundaries_present = layout.n_total > layout.count(FLUID)
     uses_T = heat or eos.USES_TEMPERATURE[eos.LAWS[scene["eos"]["law"]]]
     return dict(motion=motion, heat=heat, viscous=viscous, boundaries=boundaries_present, temperature=uses_T,
                 gravity=any(g != 0 for g in scene["physics"]["gravity"]))
@@ -388,11 +385,7 @@ def reference_sound_speed(scene, layout) -> float:
     """c0 of the delta-SPH term: the largest sound speed of fluid at rest density over the initial
     temperatures (c0 itself for the Morris and Tait laws). A scene constant: the same on every rank."""
     law, par = eos.law_parameters(scene["eos"])
-    P = layout.particles
-    fluid = P["kind"] == FLUID
-    temperatures = (float(P["T"].min()), float(P["T"].max()))
-    return max(eos.reference_sound_speed(law, par, float(rho0), T)
-               for rho0 in np.unique(P["rho0"][fluid]) for T in temperatures)
+    return max(eos.reference_sound_speed(law, par, rho0, T) for rho0 in layout.fluid_rho0 for T in layout.T_range)
 
 
 def stabiliser_stages(scene, layout, motion):
@@ -426,11 +419,7 @@ def build_pipeline(scene, layout, domain) -> Pipeline:
         rate_stages += [reference[0]] + rates_pass + [reference[1]] if reference else rates_pass
     if motion and buoyancy.parameters(scene) is not None:
         rate_stages += [Buoyancy(*buoyancy.parameters(scene))]
-    P = layout.particles
-    fluid = P["kind"] == FLUID
-    nu_max = float((P["mu"][fluid] / P["rho0"][fluid]).max(initial=0.0))
-    T_range = (float(P["T"].min()), float(P["T"].max()))
-    tstep = TimeStep(scene, motion, heat, ph["viscous"], nu_max, T_range)
+    tstep = TimeStep(scene, motion, heat, ph["viscous"], layout.fluid_nu_max, layout.T_range)
     temperature = [Temperature()] if ph["temperature"] else []
     density_step, density_setup, shift = stabiliser_stages(scene, layout, motion)
     continuity = density_setup is not None

@@ -17,7 +17,7 @@ from psph.particles import BODY, FLUID, KIND_NAMES, SNAPSHOT_FIELDS, WALL
 from psph.physics import eos
 from psph.physics.integrate import CAUSES
 from psph.pipeline import State, build_pipeline, build_settle_pipeline, scene_physics
-from psph.scene.layout import build_layout
+from psph.scene.layout import build_layout, geometry
 from psph.scene.tomlio import dumps as scene_to_toml
 from psph.sph.kernels import KERNELS, SUPPORT, normalisation
 from psph.sph.neighbours import Grid, count_pairs
@@ -29,13 +29,15 @@ class Simulation:
         # restart: a psph.io.restart.RestartPoint to continue from (None: start at t = 0)
         self.scene, self.comm, self.out_dir, self.restart = scene, comm, out_dir, restart
         self.progress = progress and comm.rank == 0
-        self.layout = build_layout(scene)
-        lay = self.layout
+        geo = geometry(scene)
         kernel = KERNELS[scene["particles"]["kernel"]]
-        support = SUPPORT * lay.h
-        x0, y0, x1, y1 = lay.box
+        support = SUPPORT * geo.h
+        x0, y0, x1, y1 = geo.box
         self.grid = Grid(x0, y0, x1, y1, support)
         self.domain = Domain(comm, self.grid)
+        # a fresh start builds only this rank's strip in full; a restart restores every particle first
+        self.layout = build_layout(scene, select=self.domain.assign if restart is None else None)
+        lay = self.layout
         law, par = eos.law_parameters(scene["eos"])
         kp = (kernel, lay.h, normalisation(kernel, 2, lay.h), support * support)
         self.state = State(scene, lay, self.domain, kp, law, par)
@@ -44,17 +46,22 @@ class Simulation:
         s = self.state
         self.settle_log = None
         if restart is None:
-            s.P, s.i0, s.i1, s.nb = self.domain.distribute(lay.particles)
+            # the strip's particles go straight into the rank's particle store: no second copy
+            local = lay.materialise(out=self.domain.store_view(len(lay.initial)))
+            lay.release()
+            s.P, s.i0, s.i1, s.nb = self.domain.redistribute(local)
+            del local
             if float(scene["initial"].get("settle_time", 0.0) or 0.0) > 0:
                 self.settle()
             self.pipeline.run(self.pipeline.setup, s)
         else:
             s.P, s.i0, s.i1, s.nb = self.domain.distribute(restarts.restored_particles(restart, lay))
+            lay.release()
             s.t, s.step = restart.time, restart.step
             self.pipeline.run(self.pipeline.setup, s)
             restarts.reimpose(restart, s, self.pipeline)
         self.counts = {KIND_NAMES[k]: lay.count(k) for k in (FLUID, WALL, BODY)}
-        self.n_total = len(lay.particles)
+        self.n_total = lay.n_total
         fixed = float(scene["time"].get("dt", 0.0) or 0.0)
         name, value = timestep.binding(s.limits)
         if not math.isfinite(value) and fixed <= 0:

@@ -387,3 +387,26 @@ def test_load_scene_from_path_with_overrides(tmp_path):
     path.write_text(dumps(validate(MINIMAL)))
     s = load_scene(str(path), ["eos.c0=3"])
     assert s["eos"]["c0"] == 3.0 and s["name"] == "t"
+
+
+def test_layout_built_for_a_selection_equals_the_full_layout_there():
+    """A rank builds only its strip: the same particles, fields and scene-wide facts as the full layout."""
+    import numpy as np
+    from psph.scene.layout import INITIAL_FIELDS, build_layout
+
+    sc = load_scene("pipe", ["particles.dx=0.05"])     # fluid, walls and a body: every group
+    full = build_layout(sc)
+    part = build_layout(sc, select=lambda x, y: np.nonzero((x > 0.3) & (x < 0.7))[0])
+    rows = np.nonzero((full.initial["x"] > 0.3) & (full.initial["x"] < 0.7))[0]
+    assert 0 < len(rows) < len(full.initial) and len(part.initial) == len(rows)
+    for f in INITIAL_FIELDS:
+        assert np.array_equal(part.initial[f], full.initial[f][rows]), f
+    assert set(part.initial["kind"]) == {0, 1, 2}
+    for fact in ("counts", "T_range", "fluid_kappa_max", "mu_max", "fluid_nu_max", "fluid_rho0", "box", "extent"):
+        assert getattr(part, fact) == getattr(full, fact), fact
+    assert full.n_total == len(full.initial) and full.T_range == (float(full.initial["T"].min()),
+                                                                   float(full.initial["T"].max()))
+    P = part.materialise()
+    assert np.array_equal(P["m"], P["rho0"] / part.n0) and np.array_equal(P["U"], P["cp"] * P["T"])
+    part.release()
+    assert part.initial is None and part.n_total == full.n_total

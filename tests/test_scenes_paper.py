@@ -92,7 +92,7 @@ def test_rayleigh_benard_scene_is_fig_2():
         ("sinusoid", 0.6, 0.2, "below", 80.0)
     assert region["k"] == pytest.approx(-math.pi, rel=1e-15)
     assert sc["initial"]["T"] == 40.0
-    P = build_layout(sc).particles
+    P = build_layout(sc).initial
     fluid = P["kind"] == 0
     x, y, T = P["x"][fluid], P["y"][fluid], P["T"][fluid]
     below = y < 0.6 + 0.2 * np.sin(-np.pi * x)

@@ -370,7 +370,7 @@ def restored_particles(point: RestartPoint, layout):
     """Particles for the Simulation: the layout's set with the restored fields put back."""
     from psph.particles import Particles
 
-    P0 = layout.particles
+    P0 = layout.materialise()
     f = point.fields
     if len(f["id"]) != len(P0) or not np.array_equal(np.sort(P0["id"]), f["id"]):
         raise InputError(f"{point.path}: {step_name(point.index)} has {len(f['id'])} particles but this scene "

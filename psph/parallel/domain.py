@@ -150,12 +150,27 @@ class Domain:
         cell_coordinates(P["x"], P["y"], g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy, cx, cy)
         return cx, cy
 
-    def distribute(self, P_global: Particles):
-        """Initial strips from the global layout (built identically on every rank)."""
-        cx, _ = self.columns(P_global)
+    def assign(self, x, y) -> np.ndarray:
+        """Initial strips for particles at (x, y), the same arrays on every rank (the global
+        layout): sets the edges by particle count; returns the indices of this rank's particles."""
+        cx = np.empty(len(x), np.int64)
+        cy = np.empty(len(x), np.int64)
+        g = self.grid
+        cell_coordinates(x, y, g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy, cx, cy)
+        del cy
         self.edges = balanced_edges(np.bincount(cx, minlength=self.grid.ncx), self.size)
-        mine = self.owner(cx) == self.rank
-        return self.redistribute(P_global if mine.all() else P_global.take(np.nonzero(mine)[0]))
+        return np.nonzero(self.owner(cx) == self.rank)[0]
+
+    def store_view(self, n: int) -> Particles:
+        """n rows of this rank's particle store, to write the initial particles into before the
+        first redistribute (which then sorts them in place instead of copying them)."""
+        self.store.reserve(n)
+        return self.store.view(n)
+
+    def distribute(self, P_global: Particles):
+        """Initial strips from a global particle set held identically on every rank."""
+        mine = self.assign(P_global["x"], P_global["y"])
+        return self.redistribute(P_global if len(mine) == len(P_global) else P_global.take(mine))
 
     # --- migration, sorting, halo build ------------------------------------------------------
     def _exchange_leavers(self, owned: Particles, cx, rebalancing):

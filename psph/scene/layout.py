@@ -1,31 +1,90 @@
 """Particle layout of a validated scene: material lattice, wall layers, bodies, initial state.
 
-Every rank builds the same global layout (it is cheap and deterministic) and keeps its strip.
 Particles lie on a square lattice of spacing dx with the material region [0, nx dx] x [0, ny dx]
 (nx = round(Lx/dx)); walls are `layers` rows of the same lattice outside each closed side,
 the vertical walls owning the corners. Ids are 0..N-1: material, then walls, then bodies.
+
+Every rank builds the same layout (it is cheap and deterministic), but only the particles it
+selects are built in full: the positions of all particles decide the strips (`select`), the
+scene-wide facts the pipeline needs (counts, temperature range, largest conductivity and
+viscosity) are reduced group by group, and only the selected rows get their initial fields. No
+rank ever holds the whole scene at full size.
 """
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from psph.particles import BODY, FLUID, WALL, Particles
+from psph.particles import ALL_FIELDS, BODY, FLUID, WALL, Particles, dtype_of
 from psph.sph.kernels import KERNELS, SUPPORT, lattice_number_density
+
+# What the layout keeps of each selected particle; the rest of a particle follows from these.
+INITIAL_FIELDS = ("id", "kind", "x", "y", "T", "rho0", "mu", "cp", "kappa")
+PROPERTIES = ("rho0", "mu", "cp", "kappa")
 
 
 @dataclass
-class Layout:
-    particles: Particles
+class Geometry:
+    """Where the particles go, known before any particle exists (a rank needs it for its grid)."""
     dx: float
     h: float
     layers: int
-    extent: tuple          # (Lx, Ly) of the material region actually filled
-    box: tuple             # (x0, y0, x1, y1) including walls: leaving it is a blow-up
+    nx: int                # lattice columns and rows of the material region
+    ny: int
     n0: float              # lattice number density, mass = rho0 / n0
 
-    def count(self, kind):
-        return int(np.count_nonzero(self.particles["kind"] == kind))
+    @property
+    def extent(self) -> tuple:
+        """(Lx, Ly) of the material region actually filled."""
+        return (self.nx * self.dx, self.ny * self.dx)
+
+    @property
+    def box(self) -> tuple:
+        """(x0, y0, x1, y1) including walls: leaving it is a blow-up."""
+        pad = self.layers * self.dx
+        return (-pad, -pad, self.nx * self.dx + pad, self.ny * self.dx + pad)
+
+
+@dataclass
+class Layout(Geometry):
+    initial: Particles | None = None   # INITIAL_FIELDS of the selected particles, id order; None after release()
+    # scene-wide facts over every particle, selected or not (the same on every rank)
+    counts: dict = None           # kind -> number of particles
+    T_range: tuple = (0.0, 0.0)   # (min, max) initial temperature
+    fluid_kappa_max: float = 0.0
+    mu_max: float = 0.0
+    fluid_nu_max: float = 0.0     # largest mu / rho0 over the fluid
+    fluid_rho0: tuple = ()        # the distinct rest densities of the fluid
+
+    @property
+    def n_total(self) -> int:
+        return sum(self.counts.values())
+
+    def count(self, kind) -> int:
+        return self.counts.get(kind, 0)
+
+    def materialise(self, out: Particles | None = None) -> Particles:
+        """Full particles (every field) of the selected particles, in id order: the initial fields,
+        m = rho0 / n0, U = cp T, n = n0, rho = rho0, the rest zero. Written into `out` (e.g. a
+        view of the rank's particle store, so the start needs no second copy) if given."""
+        if self.initial is None:
+            raise RuntimeError("layout was released: build_layout(scene) again for the initial state")
+        src = self.initial
+        P = Particles.empty(len(src)) if out is None else out
+        for f in ALL_FIELDS:
+            if f in src.arrays:
+                P[f][:] = src[f]
+            elif out is not None:
+                P[f][:] = 0
+        P["m"][:] = P["rho0"] / self.n0
+        P["rho"][:] = P["rho0"]
+        P["n"][:] = self.n0
+        P["U"][:] = P["cp"] * P["T"]
+        return P
+
+    def release(self):
+        """Drop the initial fields; the geometry and the scene-wide facts stay."""
+        self.initial = None
 
 
 def wall_layers(scene) -> int:
@@ -56,13 +115,26 @@ def _lattice(i0, i1, j0, j1, dx):
     return ((i.ravel() + 0.5) * dx, (j.ravel() + 0.5) * dx)
 
 
-def build_layout(scene) -> Layout:
+def geometry(scene) -> Geometry:
     p = scene["particles"]
     dx = float(p["dx"])
-    h = p["h_over_dx"] * dx
     Lx, Ly = scene["domain"]["size"]
-    nx, ny = max(1, int(round(Lx / dx))), max(1, int(round(Ly / dx)))
-    layers = wall_layers(scene)
+    kernel = KERNELS[p["kernel"]]
+    return Geometry(dx, p["h_over_dx"] * dx, wall_layers(scene), max(1, int(round(Lx / dx))),
+                    max(1, int(round(Ly / dx))), lattice_number_density(kernel, p["h_over_dx"]) / dx**2)
+
+
+@dataclass
+class _Group:
+    """Particles of one kind and origin: positions, and how their initial fields follow from them."""
+    kind: int
+    x: np.ndarray
+    y: np.ndarray
+    fields: object         # (x, y) -> (T, {property: values})
+
+
+def _groups(scene, geo) -> list:
+    dx, layers, nx, ny = geo.dx, geo.layers, geo.nx, geo.ny
     mat = scene["material"]
     T0 = float(scene["initial"]["T"])
 
@@ -75,18 +147,20 @@ def build_layout(scene) -> Layout:
         shell = keep & (r < R) & (r >= R - layers * dx)
         bodies.append((xs[shell], ys[shell], body))
         keep &= r >= R
-    xs, ys = xs[keep], ys[keep]
 
-    # material particles with per-particle properties from regions (later regions win)
-    props = {k: np.full(xs.shape, float(mat[k])) for k in ("rho0", "mu", "cp", "kappa")}
-    T = np.full(xs.shape, T0)
-    for region in scene["initial"].get("regions", []):
-        mask = region_mask(region, xs, ys)
-        T[mask] = region["T"]
-        for k in props:
-            if region.get(k) is not None:
-                props[k][mask] = region[k]
-    groups = [(FLUID, xs, ys, T, props)]
+    def material(x, y):
+        # per-particle properties from regions (later regions win)
+        props = {k: np.full(x.shape, float(mat[k])) for k in PROPERTIES}
+        T = np.full(x.shape, T0)
+        for region in scene["initial"].get("regions", []):
+            mask = region_mask(region, x, y)
+            T[mask] = region["T"]
+            for k in props:
+                if region.get(k) is not None:
+                    props[k][mask] = region[k]
+        return T, props
+
+    groups = [_Group(FLUID, xs[keep], ys[keep], material)]
 
     walls = scene["walls"]
     sides = {  # lattice index ranges (i0, i1, j0, j1) of each wall's layers
@@ -110,32 +184,54 @@ def build_layout(scene) -> Layout:
             wx, wy = wx[ok], wy[ok]
         fixed = spec["type"] == "fixed"
         kappa = _boundary_kappa(spec.get("kappa")) if fixed else 0.0
-        groups.append((WALL, wx, wy, np.full(wx.shape, spec["T"] if fixed else T0),
-                       _uniform_props(wx.shape, mat, kappa)))
+        groups.append(_Group(WALL, wx, wy, _uniform(mat, spec["T"] if fixed else T0, kappa)))
     for bx, by, body in bodies:
-        kappa = _boundary_kappa(body.get("kappa"))
-        groups.append((BODY, bx, by, np.full(bx.shape, float(body["T"])), _uniform_props(bx.shape, mat, kappa)))
+        groups.append(_Group(BODY, bx, by, _uniform(mat, float(body["T"]), _boundary_kappa(body.get("kappa")))))
+    return groups
 
-    kernel = KERNELS[p["kernel"]]
-    n0 = lattice_number_density(kernel, p["h_over_dx"]) / dx**2
-    total = sum(len(g[1]) for g in groups)
-    P = Particles.empty(total)
+
+def build_layout(scene, select=None) -> Layout:
+    """The scene's layout. select(x, y) -> ascending indices of the particles to build in full
+    (x, y: the positions of every particle in id order); default all."""
+    geo = geometry(scene)
+    groups = _groups(scene, geo)
+    counts = {k: 0 for k in (FLUID, WALL, BODY)}
+    T_lo, T_hi, kappa_fluid, mu_max, nu_fluid, rho0_fluid = math.inf, -math.inf, 0.0, 0.0, 0.0, set()
+    for g in groups:    # the scene-wide facts, one group at a time
+        if len(g.x) == 0:
+            continue
+        counts[g.kind] += len(g.x)
+        T, props = g.fields(g.x, g.y)
+        T_lo, T_hi = min(T_lo, float(T.min())), max(T_hi, float(T.max()))
+        mu_max = max(mu_max, float(props["mu"].max()))
+        if g.kind == FLUID:
+            kappa_fluid = float(props["kappa"].max())
+            nu_fluid = float((props["mu"] / props["rho0"]).max())
+            rho0_fluid.update(float(r) for r in np.unique(props["rho0"]))
+        del T, props
+    total = sum(counts.values())
+    if select is None:
+        rows = np.arange(total)
+    else:
+        rows = np.asarray(select(np.concatenate([g.x for g in groups]), np.concatenate([g.y for g in groups])))
+    initial = {f: np.empty(len(rows), dtype_of(f)) for f in INITIAL_FIELDS}
+    initial["id"][:] = rows
     start = 0
-    for kind, gx, gy, gT, gprops in groups:
-        sl = slice(start, start + len(gx))
-        P["kind"][sl] = kind
-        P["x"][sl], P["y"][sl], P["T"][sl] = gx, gy, gT
-        for k, v in gprops.items():
-            P[k][sl] = v
-        start = sl.stop
-    P["id"][:] = np.arange(total)
-    P["m"][:] = P["rho0"] / n0
-    P["rho"][:] = P["rho0"]
-    P["n"][:] = n0
-    P["U"][:] = P["cp"] * P["T"]
-    pad = layers * dx
-    box = (-pad, -pad, nx * dx + pad, ny * dx + pad)
-    return Layout(P, dx, h, layers, (nx * dx, ny * dx), box, n0)
+    for g in groups:
+        k0, k1 = np.searchsorted(rows, [start, start + len(g.x)])
+        mine = rows[k0:k1] - start
+        x, y = g.x[mine], g.y[mine]
+        T, props = g.fields(x, y)
+        sl = slice(k0, k1)
+        initial["kind"][sl] = g.kind
+        initial["x"][sl], initial["y"][sl], initial["T"][sl] = x, y, T
+        for k, v in props.items():
+            initial[k][sl] = v
+        start += len(g.x)
+    if total == 0:
+        T_lo = T_hi = 0.0
+    return Layout(geo.dx, geo.h, geo.layers, geo.nx, geo.ny, geo.n0, Particles(initial), counts, (T_lo, T_hi),
+                  kappa_fluid, mu_max, nu_fluid, tuple(sorted(rho0_fluid)))
 
 
 def _boundary_kappa(kappa):
@@ -143,7 +239,10 @@ def _boundary_kappa(kappa):
     return float(kappa) if kappa is not None else math.inf
 
 
-def _uniform_props(shape, mat, kappa):
-    props = {k: np.full(shape, float(mat[k])) for k in ("rho0", "mu", "cp")}
-    props["kappa"] = np.full(shape, kappa)
-    return props
+def _uniform(mat, T, kappa):
+    """Initial fields of a wall or body: temperature T, the material's rho0, mu, cp, conductivity kappa."""
+    def fields(x, y):
+        props = {k: np.full(x.shape, float(mat[k])) for k in ("rho0", "mu", "cp")}
+        props["kappa"] = np.full(x.shape, kappa)
+        return np.full(x.shape, float(T)), props
+    return fields

@@ -37,7 +37,6 @@ import numpy as np
 from psph.errors import BlowUp, PsphError
 from psph.physics import density
 from psph.scene import load_scene
-from psph.scene.layout import wall_layers
 
 SCENE = "heated-box"
 WARMUP_STEPS = 5

@@ -36,11 +36,6 @@ def parse_constants(text) -> list[float]:
     return sorted(parse_numbers(text, "--constants"))
 
 
-def temperature_range(layout) -> tuple[float, float]:
-    T = layout.particles["T"]
-    return float(T.min()), float(T.max())
-
-
 def run_dtconst(args, comm) -> int:
     from psph.io.diagnostics import read_diagnostics
     from psph.io.snapshots import read_snapshot
@@ -60,7 +55,7 @@ def run_dtconst(args, comm) -> int:
                         "--set physics.motion=false (or use solid-conduction)")
     if not base["physics"]["conduction"]:
         raise PsphError(f"{args.scene}: physics.conduction is off; nothing to time-step")
-    T_lo, T_hi = temperature_range(build_layout(base))
+    T_lo, T_hi = build_layout(base).T_range
     out = args.out or os.path.join("out", f"dtconst-{base['name']}")
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)

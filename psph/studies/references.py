@@ -171,13 +171,13 @@ class Reference:
 
 
 def _material_particles(layout):
-    P = layout.particles
+    P = layout.initial
     return P["kind"] == 0
 
 
 def _uniform_material(scene, layout):
     """(alpha, True) if every material particle has the same rho0, cp, kappa; else (nan, False)."""
-    P = layout.particles
+    P = layout.initial
     mat = _material_particles(layout)
     if not np.any(mat):
         return math.nan, False
@@ -212,7 +212,7 @@ def _detect_erf(scene, layout):
     T_region, T_background = float(region["T"]), float(scene["initial"]["T"])
     # The lattice fixes where the initial step really is: halfway between the last particle
     # column on one side and the first on the other (a cell edge), not exactly at region.point.
-    P = layout.particles
+    P = layout.initial
     mat = _material_particles(layout)
     coord = (P["x"], P["y"])[axis][mat]
     inside = (coord - region["point"][axis]) * n[axis] > 0

@@ -28,6 +28,7 @@ import numpy as np
 from psph.errors import BlowUp, PsphError
 from psph.particles import FLUID
 from psph.scene import load_scene
+from psph.scene.layout import build_layout
 from psph.sph.kernels import KERNELS
 from psph.studies.references import find_reference
 from psph.studies.measures import cavity_reference
@@ -116,7 +117,6 @@ def build_ladder(case, overrides, dxs, kernels, safeties):
 
 def choose_end_time(case, base, keys, settings, overrides, requested, say):
     """End time: --end-time, else the scene's time.end cut to what the reference allows at every dx."""
-    from psph.scene.layout import build_layout
     limit, name = math.inf, None
     for st in settings:
         scene = load_scene_with(case, overrides, st, keys)
@@ -169,10 +169,8 @@ def run_one(index, setting, case, keys, overrides, end_time, comm, out_dir):
     scene = load_scene_with(case, overrides, setting, keys, end_time)
     run_dir = os.path.join(out_dir, "runs", setting.tag())
     sim = Simulation(scene, comm, out_dir=run_dir)
-    found = find_reference(scene, sim.layout)
-    P = sim.layout.particles
-    mat = P["kind"] == FLUID
-    T_lo, T_hi = float(P["T"].min()), float(P["T"].max())   # fixed walls and bodies bound T too
+    found = find_reference(scene, build_layout(scene))       # the Simulation keeps only its strip
+    T_lo, T_hi = sim.layout.T_range                          # fixed walls and bodies bound T too
     status = "ok"
     try:
         sim.run()
@@ -401,7 +399,6 @@ def run_study(args, comm):
         row = run_one(i, st, args.scene, keys, overrides, end_time, comm, out)
         rows.append(row)
         if not reference_text and row["reference"]:
-            from psph.scene.layout import build_layout
             scene = load_scene_with(args.scene, overrides, st, keys, end_time)
             found = find_reference(scene, build_layout(scene))
             reference_text = found[1].description if found else cavity_reference(scene).description

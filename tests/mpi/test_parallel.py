@@ -338,3 +338,14 @@ def test_bench_measure_on_two_ranks():
     assert len(result["per_rank"]) == world.size
     assert all(r["peak_memory_mb"] > 10 for r in result["per_rank"])
     assert base["speedup"] > 1 and base["max_relative_difference"] < 1e-10
+
+
+def test_each_rank_holds_only_its_strip():
+    """No rank keeps the whole scene: the layout is released, the store fits the strip."""
+    sim = Simulation(load_scene(PIPE), Comm(world))
+    s = sim.state
+    owned = world.allgather(s.i1 - s.i0)
+    capacity = sim.domain.store.capacity
+    assert sim.layout.initial is None
+    assert sum(owned) == sim.n_total
+    assert capacity < 0.8 * sim.n_total, (capacity, sim.n_total)

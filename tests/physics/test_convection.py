@@ -139,7 +139,7 @@ def test_a_key_the_flow_table_derives_cannot_be_set_differently():
 # ------------------------------------------------------------------ measures on synthetic snapshots
 
 def lattice_fields(sc):
-    P = build_layout(sc).particles
+    P = build_layout(sc).materialise()
     return {k: P[k].copy() for k in ("x", "y", "vx", "vy", "T", "rho", "m", "kind")}
 
 

@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from psph.scene.layout import build_layout
 from sphcase import diffusivity, material, observed_order, scene, simulation
 
 erf = np.vectorize(math.erf)
@@ -39,7 +40,7 @@ def halfplane_error(dx):
     # the discrete jump must sit exactly between two particle columns
     nx = round(Lx / lay.dx)
     assert nx % 2 == 0 and abs(x_interface - sc["initial"]["regions"][0]["point"][0]) < 1e-12
-    P0 = lay.particles
+    P0 = build_layout(sc).initial        # the Simulation keeps only its own strip
     fl = P0["kind"] == 0
     assert np.all(P0["T"][fl][P0["x"][fl] < x_interface] == 80.0)
     assert np.all(P0["T"][fl][P0["x"][fl] > x_interface] == 40.0)

@@ -4,6 +4,7 @@ import json
 import pytest
 
 from psph.io import read_diagnostics
+from psph.scene.layout import build_layout
 
 from sphcase import scene, simulation
 
@@ -17,7 +18,7 @@ def run_log(sc, tmp_path):
     assert log["steps"] == sim.steps_run > 0
     assert log["particle_steps_per_second"] > 0
     assert log["simulated_time"] == pytest.approx(sc["time"]["end"], rel=1e-12)
-    assert log["particles"]["total"] == len(sim.layout.particles)
+    assert log["particles"]["total"] == sim.layout.n_total == build_layout(sc).initial["id"].size
     for name, rec in log["kernels"].items():
         assert rec["calls"] >= 1 and rec["seconds"] >= 0, name
     return log
