@@ -54,6 +54,7 @@ def parser():
     p.add_argument("--end-time", type=float,
                    help="simulated end time in s (default: time.end, cut to the reference's limit)")
     p.add_argument("--out", help="output directory (default out/study-<scene name>)")
+    p.add_argument("--np", type=int, default=1, help="ranks for every run (re-runs the study under mpiexec)")
     p = sub.add_parser("sweep", help="run a scene once per value of one key and draw the runs side by side",
                        description="Run SCENE once per value of one key (the sweep axis), each into "
                        "OUT/<key>-<value>/, then draw OUT/sweep.png (last snapshots on one colour scale, titled "
@@ -128,6 +129,12 @@ def main(argv=None):
     try:
         from psph.parallel import Comm
         comm = Comm()
+        ranks = getattr(args, "np", 1) if args.command != "bench" else 1
+        if ranks < 1:
+            raise PsphError(f"--np: must be >= 1 (got {ranks})")
+        if ranks > 1 and comm.size == 1:
+            from psph.parallel import launch
+            return launch.rerun(ranks, argv)
         return COMMAND_FUNCS[args.command](args, comm)
     except BlowUp as e:
         _say(comm, f"psph: {e}")

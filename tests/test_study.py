@@ -157,6 +157,18 @@ def test_study_plate_converges(tmp_path):
     assert 0 < rows[1]["err_max"] < rows[0]["err_max"]
 
 
+def test_study_on_two_ranks_gives_the_same_errors(tmp_path):
+    """--np 2 re-runs the study under mpiexec: same rows (the solver is rank-independent), ranks = 2."""
+    plate = tmp_path / "plate.toml"
+    plate.write_text(PLATE_TOML)
+    for ranks in (1, 2):
+        assert main(["study", str(plate), "--dx", "0.005", "--np", str(ranks), "--out", str(tmp_path / f"n{ranks}")]) == 0
+    (one,), (two,) = (read_rows(tmp_path / f"n{r}" / "study.csv") for r in (1, 2))
+    assert (float(one["ranks"]), float(two["ranks"])) == (1, 2)
+    assert two["err_max"] == one["err_max"] and two["err_l2"] == one["err_l2"] and two["steps"] == one["steps"]
+    assert main(["study", str(plate), "--np", "0"]) == 2
+
+
 def test_study_without_reference_reports_cost_only(tmp_path):
     assert main(["study", "demo", "--end-time", "0.03", "--out", str(tmp_path)]) == 0
     (row,) = read_rows(tmp_path / "study.csv")

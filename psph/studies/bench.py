@@ -303,25 +303,16 @@ def startup(runs=2) -> dict:
 
 
 # --- the 2-rank job ---------------------------------------------------------------------------
-def mpiexec_path():
-    path = os.path.join(os.path.dirname(sys.executable), "mpiexec")
-    return path if os.access(path, os.X_OK) else None
-
-
 def relaunch(sizes, steps, ranks, repeat):
     """Run the bench under `mpiexec -n ranks` as a subprocess; its runs (or None) and an error note."""
-    mpiexec = mpiexec_path()
-    if mpiexec is None:
+    from psph.parallel import launch
+    if launch.mpiexec_path() is None:
         return None, f"no mpiexec next to {sys.executable}; {ranks}-rank run skipped"
-    import psph
-    root = os.path.dirname(os.path.dirname(os.path.abspath(psph.__file__)))
-    env = dict(os.environ, **{CHILD_ENV: "1", "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"})
-    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env = launch.child_environment({CHILD_ENV: "1"})
     with tempfile.TemporaryDirectory(prefix="psph-bench-") as tmp:
         out = os.path.join(tmp, "bench.json")
-        cmd = [mpiexec, "-n", str(ranks), sys.executable, "-m", "psph", "bench",
-               "--particles", ",".join(str(n) for n in sizes), "--steps", str(steps), "--repeat", str(repeat),
-               "--json", out]
+        cmd = launch.command(ranks, ["bench", "--particles", ",".join(str(n) for n in sizes), "--steps", str(steps),
+                                     "--repeat", str(repeat), "--json", out])
         proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=3600)
         if proc.returncode != 0 or not os.path.exists(out):
             return None, (f"{ranks}-rank run failed (exit {proc.returncode}): " + proc.stderr.strip()[-2000:])

@@ -273,10 +273,17 @@ TABLE = (  # (column, heading, format)
     ("pareto", "pareto", "{}"))
 
 
-def format_table(rows):
-    head = [h for _, h, _ in TABLE]
-    text = [["-" if isinstance(r[c], float) and math.isnan(r[c]) else fmt.format(r[c]) for c, _, fmt in TABLE]
-            for r in rows]
+# the cavity's rows: its measures instead of temperature errors (relative errors in %)
+CAVITY_TABLE = TABLE[:8] + (
+    ("Nu", "Nu", "{:.4f}"), ("err_Nu", "Nu err [%]", "{:+.2%}"), ("u_max", "u_max", "{:.3f}"),
+    ("err_u", "u err [%]", "{:+.2%}"), ("v_max", "v_max", "{:.3f}"), ("err_v", "v err [%]", "{:+.2%}"),
+    ("status", "status", "{}"), ("pareto", "pareto", "{}"))
+
+
+def format_table(rows, table=TABLE):
+    head = [h for _, h, _ in table]
+    text = [["-" if isinstance(r[c], float) and math.isnan(r[c]) else fmt.format(r[c]).replace("%", "")
+             for c, _, fmt in table] for r in rows]
     widths = [max(len(h), *(len(t[i]) for t in text)) for i, h in enumerate(head)]
     lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths))]
     lines += ["  ".join(c.rjust(w) for c, w in zip(t, widths)) for t in text]
@@ -402,7 +409,10 @@ def run_study(args, comm):
             scene = load_scene_with(args.scene, overrides, st, keys, end_time)
             found = find_reference(scene, build_layout(scene))
             reference_text = found[1].description if found else cavity_reference(scene).description
-        err = f", err max {row['err_max']:.4g} C" if math.isfinite(row["err_max"]) else ""
+        if math.isfinite(row.get("err_Nu", math.nan)):
+            err = f", Nu {row['err_Nu']:+.2%}, u_max {row['err_u']:+.2%}, v_max {row['err_v']:+.2%}"
+        else:
+            err = f", err max {row['err_max']:.4g} C" if math.isfinite(row["err_max"]) else ""
         say(f"  [{i + 1}/{len(settings)}] dx {st.dx:.6g} m, {st.kernel}, dt-safety {st.safety:g}: "
             f"{row['particles']} particles, {row['steps']} steps, {row['wall_s']:.3g} s{err} ({row['status']})")
     if comm.rank == 0:
@@ -411,7 +421,7 @@ def run_study(args, comm):
         os.makedirs(out, exist_ok=True)
         write_csv(os.path.join(out, "study.csv"), rows)
         png = plot_study(os.path.join(out, "study.png"), rows, base["name"], reference_text, end_time, comm.size)
-        print(format_table(rows))
+        print(format_table(rows, CAVITY_TABLE if cavity_reference(base) else TABLE))
         if reference_text:
             print(f"reference: {reference_text}")
             for measure in ERROR_MEASURES:
