@@ -14,6 +14,7 @@ Only the stages a scene calls for are in its pipeline:
 import math
 import time
 
+import numpy as np
 
 from psph.particles import ALL_FIELDS, FLUID, PERSISTENT, GrowingBuffers
 from psph.physics import boundaries, conduction, density, eos, integrate, momentum, rates, stabilisers
@@ -288,6 +289,39 @@ class Drift(Stage):
         integrate.drift(s.i0, s.i1, P["kind"], s.dt, P["x"], P["y"], P["vx"], P["vy"])
 
 
+class WallReflection(Stage):
+    """Impermeable walls and bodies (psph.physics.boundaries.reflect_at_walls), right after the
+    drift, so the cell list, halo and blow-up check see the reflected positions. Runs only when
+    the scene has closed walls or bodies and motion."""
+    name = "wall_reflection"
+    writes = ("x", "y", "vx", "vy")
+
+    def __init__(self, faces, bodies):
+        self.faces = tuple(float(f) for f in faces)
+        self.bodies = np.array(bodies, dtype=np.float64).reshape(-1, 3)
+        self.reflected = 0      # particles reflected on this rank so far
+
+    def run(self, s):
+        P = s.P
+        self.reflected += boundaries.reflect_at_walls(s.i0, s.i1, P["kind"], self.faces, self.bodies,
+                                                      P["x"], P["y"], P["vx"], P["vy"])
+
+
+def wall_reflection_stage(scene, layout):
+    """The WallReflection of the scene's closed walls and bodies, or None if it has neither."""
+    walls = scene["walls"]
+    if not walls.get("reflect", True):
+        return None
+    Lx, Ly = layout.extent
+    closed = {side: walls[side]["type"] != "open" for side in ("left", "right", "bottom", "top")}
+    faces = (0.0 if closed["left"] else -math.inf, Lx if closed["right"] else math.inf,
+             0.0 if closed["bottom"] else -math.inf, Ly if closed["top"] else math.inf)
+    bodies = [(b["center"][0], b["center"][1], b["radius"]) for b in scene.get("bodies", [])]
+    if not bodies and not any(closed.values()):
+        return None
+    return WallReflection(faces, bodies)
+
+
 class TimeStep(Stage):
     """Limits (3) and (4) on owned particles, the blow-up check, and ONE global MIN reduce.
 
@@ -426,7 +460,9 @@ def build_pipeline(scene, layout, domain) -> Pipeline:
     setup = [Neighbours(), Density()] + temperature + rate_stages + ([density_setup] if continuity else []) + [tstep]
     kick = Kick(motion, heat)
     if motion:
-        step = ([Kick(motion, heat, number_density=continuity), Drift(), Neighbours(), density_step] +
+        reflection = wall_reflection_stage(scene, layout)
+        step = ([Kick(motion, heat, number_density=continuity), Drift()] + ([reflection] if reflection else []) +
+                [Neighbours(), density_step] +
                 (temperature if heat else []) + rate_stages + [kick] + ([shift] if shift else []) + [tstep])
     else:
         step = [kick] + temperature + rate_stages + [kick, tstep]

@@ -234,7 +234,8 @@ class Simulation:
         timers = {k: {"calls": v[0], "seconds": v[1]} for k, v in self.pipeline.timers.items()}
         per_rank = comm.gather(dict(rank=comm.rank, owned=self.state.i1 - self.state.i0,
                                     kernels=timers, comm_seconds=self.domain.comm.seconds,
-                                    bytes_sent=comm.bytes_sent, **self.domain.stats()))
+                                    bytes_sent=comm.bytes_sent, wall_reflections=self.wall_reflections(),
+                                    **self.domain.stats()))
         steps = max(self.steps_run, 1)
         log = dict(scene=self.scene["name"], status=status, message=message, ranks=comm.size,
                    physics=self.physics, pipeline=self.pipeline.names(), particles=dict(self.counts, total=self.n_total),
@@ -242,6 +243,7 @@ class Simulation:
                    particle_steps_per_second=self.n_total * self.steps_run / max(self.wall_seconds, 1e-12),
                    kernels=timers, rebalances=self.domain.rebalances, per_rank=per_rank,
                    bytes_exchanged_per_step=sum(r["bytes_sent"] for r in per_rank) / steps if per_rank else 0,
+                   wall_reflections=sum(r["wall_reflections"] for r in per_rank) if per_rank else 0,
                    psph_version=psph.__version__)
         if self.settle_log is not None:
             log["settle"] = self.settle_log
@@ -249,6 +251,11 @@ class Simulation:
             r = self.restart
             log["restarted_from"] = dict(path=r.path, index=r.index, time=r.time, step=r.step, ranks=r.ranks)
         return log
+
+    def wall_reflections(self) -> int:
+        """Fluid particles this rank has mirrored back through a wall or body so far (walls.reflect):
+        0 while the wall pressure alone keeps the fluid in."""
+        return sum(getattr(st, "reflected", 0) for st in self.pipeline.step)
 
     def write_run_log(self, path, status, message):
         log = self.run_log(status, message)

@@ -133,8 +133,8 @@ def test_the_sweep_axis_is_the_one_set_with_commas():
         sweep_axis(["eos.gamma=1"], [])
 
 
-# Coarse heated box (20 x 20 fluid particles). gamma = 1 is left out: at this stiffness the
-# bottom corner particle is pushed through the wall (blow-up), see the report.
+# Coarse heated box (20 x 20 fluid particles). gamma = 1, whose compressed bottom rows need the
+# impermeable walls, has its own test: tests/stability/test_stability_stratified_wall.py.
 COARSE_BOX = ["--set", "particles.dx=0.05", "--set", "time.output_interval=5", "--end-time", "60"]
 
 

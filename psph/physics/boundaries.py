@@ -8,7 +8,19 @@ gravity and no-slip for viscosity:
 and its number density follows from the EOS inverse, n_w = rho(p_w, T_w) / m_w.
 Thermally, a fixed-temperature boundary simply keeps its T (its U is never integrated);
 an adiabatic one has kappa = 0, so the harmonic-mean conductivity of every pair with it is 0.
+
+The pressure condition repels fluid only as long as a wall particle is at a distance where
+the kernel gradient is large: a fluid particle that has slipped between wall particles (the
+compressed bottom of a strongly stratified fluid is denser than the wall lattice) sits in
+uniform pressure and feels no push back. So walls and bodies are also kinematically
+impermeable: reflect_at_walls mirrors a fluid particle that drifted through a wall face or into
+a body back across it and removes its normal velocity (a no-penetration contact: the wall takes
+the normal momentum). Reversing it instead (specular) keeps kicking the particle back into the
+compressed rows: in the coarse heated box that doubled the peak density error (0.27 against
+0.15 at 500 s).
 """
+import math
+
 from numba import njit
 
 from psph.physics.eos import density_of
@@ -58,3 +70,53 @@ def wall_pressure(i0, i1, nb, kp, law, par, gravity, kind, x, y, vx, vy, m, n, r
             wall_vy[i] = 0.0
             rho[i] = rho0[i]
         n[i] = rho[i] / m[i]
+
+
+@njit(cache=True)
+def reflect_at_walls(i0, i1, kind, faces, bodies, x, y, vx, vy):
+    """Owned fluid particles beyond a closed wall face or inside a body are mirrored back
+    across it, their velocity normal to it set to 0.
+
+    faces = (x_lo, x_hi, y_lo, y_hi): the material region's closed sides (+-inf where open);
+    bodies: (k, 3) array of circles (cx, cy, R). Returns how many particles were reflected.
+    """
+    x_lo, x_hi, y_lo, y_hi = faces
+    count = 0
+    for i in range(i0, i1):
+        if kind[i] != 0:
+            continue
+        hit = False
+        if x[i] < x_lo:
+            x[i] = 2.0 * x_lo - x[i]
+            vx[i] = 0.0
+            hit = True
+        elif x[i] > x_hi:
+            x[i] = 2.0 * x_hi - x[i]
+            vx[i] = 0.0
+            hit = True
+        if y[i] < y_lo:
+            y[i] = 2.0 * y_lo - y[i]
+            vy[i] = 0.0
+            hit = True
+        elif y[i] > y_hi:
+            y[i] = 2.0 * y_hi - y[i]
+            vy[i] = 0.0
+            hit = True
+        for b in range(bodies.shape[0]):
+            cx, cy, R = bodies[b, 0], bodies[b, 1], bodies[b, 2]
+            dx = x[i] - cx
+            dy = y[i] - cy
+            r = math.sqrt(dx * dx + dy * dy)
+            if r < R and r > 0.0:
+                nx = dx / r
+                ny = dy / r
+                x[i] = cx + (2.0 * R - r) * nx
+                y[i] = cy + (2.0 * R - r) * ny
+                vn = vx[i] * nx + vy[i] * ny
+                if vn < 0.0:
+                    vx[i] -= vn * nx
+                    vy[i] -= vn * ny
+                hit = True
+        if hit:
+            count += 1
+    return count

@@ -135,6 +135,8 @@ SCHEMA = table({
     }, "initial condition"),
     "walls": table({
         "layers": field("int", "wall particle layers (0 = auto = ceil(2h/dx))", 0, ge=0),
+        "reflect": field("bool", "walls and bodies are impermeable: a fluid particle that drifts through one is "
+                         "mirrored back (psph.physics.boundaries.reflect_at_walls)", True),
         **{side: wall_side(side) for side in ("left", "right", "bottom", "top")},
     }, "enclosing walls (outside the domain)"),
     "bodies": table({

@@ -58,6 +58,7 @@ def test_fluid_at_rest_in_closed_tank_stays_at_rest(law):
     print(f"\nhydrostatic {law}: max speed after settling {late_speed / C:.2e} c; closest to a wall "
           f"{closest / lay.dx:.3f} dx; dp/dy = {slope_ratio:.4f} rho g; max |p - line| = {residual:.3f} rho g dx")
     assert late_speed < 0.01 * C
+    assert sim.wall_reflections() == 0      # the wall pressure alone holds the fluid (walls.reflect never acts)
     assert abs(slope_ratio - 1.0) < SLOPE_TOLERANCE[law]
     assert residual < RESIDUAL_TOLERANCE[law]
     assert np.all(mp["p"] > 0.0)

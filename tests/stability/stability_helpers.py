@@ -18,9 +18,9 @@ SCENES = Path(__file__).parent / "scenes"
 
 # Step pipelines (psph.pipeline.build_pipeline) of the two kinds of scene used here.
 CONDUCTION_ONLY = ["kick", "temperature", "conduction", "kick", "timestep"]
-FLOW_WITH_HEAT = ["kick", "drift", "neighbours", "density", "temperature", "eos", "wall_pressure",
+FLOW_WITH_HEAT = ["kick", "drift", "wall_reflection", "neighbours", "density", "temperature", "eos", "wall_pressure",
                   "momentum+conduction", "kick", "timestep"]
-ISOTHERMAL_FLOW = ["kick", "drift", "neighbours", "density", "eos", "wall_pressure", "momentum", "kick",
+ISOTHERMAL_FLOW = ["kick", "drift", "wall_reflection", "neighbours", "density", "eos", "wall_pressure", "momentum", "kick",
                    "timestep"]
 SNAPSHOT_FLOATS = ("x", "y", "vx", "vy", "rho", "p", "T", "U", "m")
 

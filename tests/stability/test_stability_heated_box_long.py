@@ -3,9 +3,9 @@
 500 s scene), and the scene as shipped (settling + hydrostatic pressure reference) to its end.
 
 The hydrostatic reference (physics.hydrostatic_reference) is what lets the box convect, but it
-weakens the walls' push: at this coarse dx a particle leaks through a wall after ~14 000 steps
-(t ~ 614 s, past the scene's end). That limit is documented in the README; the shipped scene is
-tested to its end time.
+weakens the walls' push: at this coarse dx a particle used to leak through a wall after ~14 000
+steps (t ~ 614 s, past the scene's end); walls.reflect (on by default) now mirrors such a particle
+back, see test_stability_stratified_wall.py. The shipped scene is tested to its end time.
 
 Measured: max |rho/rho0 - 1| = 0.14 (rising slowly with the temperature spread, 0.05 at
 100 s); T stays inside the wall range [40, 80]; no particle crosses a wall.
@@ -24,7 +24,7 @@ STEPS = 20000
 PLAIN = ["particles.dx=0.05", "time.end=1000.0", "time.output_interval=50.0", f"time.max_steps={STEPS}",
          "physics.hydrostatic_reference=false", "initial.settle_time=0"]
 AS_SHIPPED = ["particles.dx=0.05", "time.output_interval=50.0"]
-WITH_REFERENCE = FLOW_WITH_HEAT[:7] + ["hydrostatic_reference", "momentum+conduction", "hydrostatic_restore"] + \
+WITH_REFERENCE = FLOW_WITH_HEAT[:8] + ["hydrostatic_reference", "momentum+conduction", "hydrostatic_restore"] + \
     FLOW_WITH_HEAT[-2:]
 
 
