@@ -282,7 +282,7 @@ class SnapshotWriter:
 def _open_for_reading(path):
     path = os.fspath(path)
     if not os.path.exists(path):
-        raise _input_error(f"{path}: no such snapshot file; run a case first (psph run ...)")
+        raise _input_error(f"{path}: no such snapshot file; run a case first (python -m psph CASE --out DIR)")
     if not h5py.is_hdf5(path):
         raise _input_error(f"{path}: not an HDF5 file; expected a psph snapshots.h5")
     try:

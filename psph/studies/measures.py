@@ -239,7 +239,14 @@ def measure(out, quantity="all", index=-1, average=1) -> dict:
         pos = indices.index(indices[index]) if index < 0 else indices.index(index)
     except (IndexError, ValueError):
         raise PsphError(f"--step {index}: no such complete snapshot (there are {len(indices)})") from None
-    chosen = indices[max(0, pos - max(1, average) + 1): pos + 1]
+    average = max(1, average)
+    chosen = indices[max(0, pos - average + 1): pos + 1]
+    if average > 1 and (len(chosen) < average or chosen[0] == indices[0]):
+        # the first snapshot is the start (fluid at rest), never part of a time average
+        have = max(0, pos)
+        raise PsphError(f"--average {average}: {_h5_path(out)} has {have} snapshot(s) after the start up to the "
+                        f"one measured; use --average {max(1, have)} or less, or rerun with a smaller "
+                        f"time.output_interval")
     samples = []
     for i in chosen:
         fields, attrs, scene = read_state(out, i)

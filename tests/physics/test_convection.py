@@ -191,3 +191,7 @@ def test_coarse_cavity_circulates_hot_side_up(tmp_path, variant, capsys):
     assert m["Nu_hot"] > 0.9 and m["u_max"] > 0 and m["v_max"] > 0 and m["variant"] == variant
     assert cli_main(["measure", str(tmp_path), "nusselt"]) == 0
     assert "Nu_hot" in capsys.readouterr().out
+    # outputs at 0, 0.05, 0.1: two after the start; a longer average would take in the fluid at rest
+    assert measure(str(tmp_path), "nusselt", average=2)["averaged"] == 2
+    assert cli_main(["measure", str(tmp_path), "nusselt", "--average", "3"]) == 2
+    assert "--average 3:" in capsys.readouterr().err
