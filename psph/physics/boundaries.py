@@ -73,6 +73,16 @@ def wall_pressure(i0, i1, nb, kp, law, par, gravity, kind, x, y, vx, vy, m, n, r
 
 
 @njit(cache=True)
+def _mirrored(c, lo, hi):
+    """c mirrored back into [lo, hi] across the face it crossed, and whether it had crossed one."""
+    if c < lo:
+        return 2.0 * lo - c, True
+    if c > hi:
+        return 2.0 * hi - c, True
+    return c, False
+
+
+@njit(cache=True)
 def reflect_at_walls(i0, i1, kind, faces, bodies, x, y, vx, vy):
     """Owned fluid particles beyond a closed wall face or inside a body are mirrored back
     across it, their velocity normal to it set to 0.
@@ -85,23 +95,13 @@ def reflect_at_walls(i0, i1, kind, faces, bodies, x, y, vx, vy):
     for i in range(i0, i1):
         if kind[i] != 0:
             continue
-        hit = False
-        if x[i] < x_lo:
-            x[i] = 2.0 * x_lo - x[i]
+        x[i], hit_x = _mirrored(x[i], x_lo, x_hi)
+        if hit_x:
             vx[i] = 0.0
-            hit = True
-        elif x[i] > x_hi:
-            x[i] = 2.0 * x_hi - x[i]
-            vx[i] = 0.0
-            hit = True
-        if y[i] < y_lo:
-            y[i] = 2.0 * y_lo - y[i]
+        y[i], hit_y = _mirrored(y[i], y_lo, y_hi)
+        if hit_y:
             vy[i] = 0.0
-            hit = True
-        elif y[i] > y_hi:
-            y[i] = 2.0 * y_hi - y[i]
-            vy[i] = 0.0
-            hit = True
+        hit = hit_x or hit_y
         for b in range(bodies.shape[0]):
             cx, cy, R = bodies[b, 0], bodies[b, 1], bodies[b, 2]
             dx = x[i] - cx

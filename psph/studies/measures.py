@@ -284,7 +284,9 @@ def run_facts(out, scene, cav) -> dict:
         with open(log_path) as f:
             log = json.load(f)
         facts.update(particles=log.get("particles", {}).get("total"), steps=log.get("steps"),
-                     wall_s=log.get("wall_seconds"), status=log.get("status"), ranks=log.get("ranks"))
+                     wall_s=log.get("wall_seconds"), status=log.get("status"), ranks=log.get("ranks"),
+                     reflections=log.get("wall_reflections"))   # None: written before walls.reflect existed
+    facts["reflect"] = bool(scene["walls"].get("reflect", True)) and facts.get("reflections") is not None
     return facts
 
 
@@ -319,7 +321,7 @@ def history(out, quantity="nusselt"):
 # --------------------------------------------------------------------------- the command
 COLUMNS = ("run", "Ra", "variant", "dx", "cells", "kernel", "h_over_dx", "c0", "mach", "particles", "steps",
            "wall_s", "time", "averaged", "Nu_hot", "Nu_cold", "ref_Nu", "err_Nu", "u_max", "y_u_max", "ref_u_max",
-           "err_u", "v_max", "x_v_max", "ref_v_max", "err_v", "status")
+           "err_u", "v_max", "x_v_max", "ref_v_max", "err_v", "reflect", "reflections", "status")
 
 
 def _fmt(v):
