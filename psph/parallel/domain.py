@@ -144,20 +144,20 @@ class Domain:
         return np.searchsorted(self.edges, column, side="right") - 1
 
     def columns(self, P):
-        cx = np.empty(len(P), np.int64)
-        cy = np.empty(len(P), np.int64)
+        return self.cells(P["x"], P["y"])
+
+    def cells(self, x, y):
+        """Global cell column and row of points (x, y)."""
+        cx = np.empty(len(x), np.int64)
+        cy = np.empty(len(x), np.int64)
         g = self.grid
-        cell_coordinates(P["x"], P["y"], g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy, cx, cy)
+        cell_coordinates(x, y, g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy, cx, cy)
         return cx, cy
 
     def assign(self, x, y) -> np.ndarray:
         """Initial strips for particles at (x, y), the same arrays on every rank (the global
         layout): sets the edges by particle count; returns the indices of this rank's particles."""
-        cx = np.empty(len(x), np.int64)
-        cy = np.empty(len(x), np.int64)
-        g = self.grid
-        cell_coordinates(x, y, g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy, cx, cy)
-        del cy
+        cx, _ = self.cells(x, y)
         self.edges = balanced_edges(np.bincount(cx, minlength=self.grid.ncx), self.size)
         return np.nonzero(self.owner(cx) == self.rank)[0]
 

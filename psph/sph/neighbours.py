@@ -138,6 +138,12 @@ def permute_rows(a, order, rows, tmp):
 
 
 @njit(cache=True)
+def neighbour_rows(row, ncy):
+    """The cell rows row-1..row+1 that exist: (first, last)."""
+    return max(row - 1, 0), min(row + 1, ncy - 1)
+
+
+@njit(cache=True)
 def neighbour_segment(nb, i, s):
     """Index range [a, b) of the particles in column (column of i) - 1 + s, rows row-1..row+1.
 
@@ -147,12 +153,7 @@ def neighbour_segment(nb, i, s):
     col = cx[i] - 1 + s - col_lo
     if col < 0 or col >= ncols:
         return 0, 0
-    r0 = cy[i] - 1
-    if r0 < 0:
-        r0 = 0
-    r1 = cy[i] + 1
-    if r1 > ncy - 1:
-        r1 = ncy - 1
+    r0, r1 = neighbour_rows(cy[i], ncy)
     return cell_start[col * ncy + r0], cell_start[col * ncy + r1 + 1]
 
 
@@ -168,12 +169,7 @@ def upper_segments(nb, i):
     """
     cx, cy, cell_start, col_lo, ncols, ncy = nb
     col = cx[i] - col_lo
-    r0 = cy[i] - 1
-    if r0 < 0:
-        r0 = 0
-    r1 = cy[i] + 1
-    if r1 > ncy - 1:
-        r1 = ncy - 1
+    r0, r1 = neighbour_rows(cy[i], ncy)
     b1 = cell_start[col * ncy + r1 + 1]
     if col + 1 < ncols:
         return b1, cell_start[(col + 1) * ncy + r0], cell_start[(col + 1) * ncy + r1 + 1]
