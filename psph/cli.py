@@ -26,7 +26,8 @@ def parser():
     p.add_argument("--out", help="output directory (default out/<scene name>)")
     p.add_argument("--end-time", type=float, help="simulated end time in s (overrides time.end)")
     p.add_argument("--no-progress", action="store_true", help="do not show progress")
-    p.add_argument("--no-plot", action="store_true", help="do not draw the final temperature PNG")
+    p.add_argument("--no-plot", action="store_true", help="do not draw the final field PNG (T_final.png; speed_final.png "
+                   "for a flow at uniform temperature)")
     p.add_argument("--restart", metavar="OUT", help="continue the run in OUT from its last complete snapshot "
                    "(any number of ranks) and append to OUT; use the same scene and --set values")
     sub.add_parser("list", help="list the built-in scenes")
@@ -186,6 +187,9 @@ def cmd_check(args, comm):
         print(f"{'total':>8}: {sim.n_total}")
         print(f"material region {lay.extent[0]:.6g} m x {lay.extent[1]:.6g} m, dx = {lay.dx:.6g} m, "
               f"h = {lay.h:.6g} m, wall layers = {lay.layers}")
+        if lay.periodic_x:
+            g = sim.grid
+            print(f"periodic in x: period {g.period:.6g} m = {g.ncx} cell columns of {g.cell:.6g} m")
         print("# physics")
         ph = sim.physics
         print("  effects: " + ", ".join(k for k, v in ph.items() if v) + "  (off: " +
@@ -237,7 +241,11 @@ def cmd_case(args, comm):
         png = None
         if not args.no_plot:
             from psph.io.plots import plot_snapshot
-            png = plot_snapshot(os.path.join(out, "snapshots.h5"), os.path.join(out, "T_final.png"), field="T")
+            # an isothermal flow (Poiseuille) has nothing to show in T: draw its speed
+            T_lo, T_hi = sim.layout.T_range
+            field = "speed" if sim.physics["motion"] and T_lo == T_hi and not sim.physics["heat"] else "T"
+            png = plot_snapshot(os.path.join(out, "snapshots.h5"), os.path.join(out, f"{field}_final.png"),
+                                field=field)
         print(f"done: t = {row['time']:.6g} s in {sim.steps_run} steps, {sim.wall_seconds:.1f} s wall, "
               f"{sim.n_total * sim.steps_run / max(sim.wall_seconds, 1e-9):.3g} particle-steps/s; "
               f"max speed {row['max_speed']:.3g} m/s, T in [{row['T_min']:.4g}, {row['T_max']:.4g}] C")

@@ -46,6 +46,7 @@ class State:
         self.c_max = 0.0          # largest sound speed on owned fluid, from the EOS stage
         kernel, h_over_dx = kernel_params[0], scene["particles"]["h_over_dx"]
         self.conduction_scale = 1.0 / lattice_laplacian_ratio(kernel, h_over_dx, conduction.ETA2_OVER_H2)
+        self.viscous_scale = 1.0 / lattice_laplacian_ratio(kernel, h_over_dx, 0.0)  # psph.physics.momentum
 
     def owned(self):
         return slice(self.i0, self.i1)
@@ -125,16 +126,16 @@ class Shifting(Stage):
     halo_reads = ("x", "y", "n")
     writes = ("x", "y")
 
-    def __init__(self, coefficient: float, w_dx: float, max_shift: float, extent):
+    def __init__(self, coefficient: float, w_dx: float, max_shift: float, region):
         self.coefficient, self.w_dx, self.max_shift = coefficient, w_dx, max_shift  # coefficient = A h^2
-        self.extent = tuple(float(e) for e in extent)
+        self.region = tuple(float(e) for e in region)    # (x0, x1, y0, y1) a shift may not leave
         self.largest = 0.0  # largest shift of the last call on this rank
 
     def run(self, s):
         P = s.P
         self.largest = stabilisers.shift_positions(s.i0, s.i1, s.nb, s.kp, self.coefficient,
                                                    stabilisers.ANTI_CLUMPING, self.w_dx, self.max_shift,
-                                                   self.extent, P["kind"], P["x"], P["y"], P["m"], P["n"],
+                                                   self.region, P["kind"], P["x"], P["y"], P["m"], P["n"],
                                                    P["rho0"])
 
 
@@ -184,7 +185,7 @@ class Rates(Stage):
         P = s.P
         inv_n2, seen_vx, seen_vy = self.scratch.views(len(P))
         rates.interaction_rates(s.i0, s.i1, s.nb, s.kp, self.motion, self.heat, s.conduction_scale, s.gravity,
-                                self.viscous,
+                                s.viscous_scale if self.viscous else 0.0,
                                 P["kind"], P["x"], P["y"], P["vx"], P["vy"], P["wall_vx"], P["wall_vy"],
                                 P["m"], P["n"], P["p"], P["mu"], P["T"], P["kappa"], P["ax"], P["ay"], P["dUdt"],
                                 inv_n2, seen_vx, seen_vy)
@@ -313,7 +314,7 @@ def wall_reflection_stage(scene, layout):
     if not walls.get("reflect", True):
         return None
     Lx, Ly = layout.extent
-    closed = {side: walls[side]["type"] != "open" for side in ("left", "right", "bottom", "top")}
+    closed = {side: walls[side]["type"] not in ("open", "periodic") for side in ("left", "right", "bottom", "top")}
     faces = (0.0 if closed["left"] else -math.inf, Lx if closed["right"] else math.inf,
              0.0 if closed["bottom"] else -math.inf, Ly if closed["top"] else math.inf)
     bodies = [(b["center"][0], b["center"][1], b["radius"]) for b in scene.get("bodies", [])]
@@ -360,7 +361,7 @@ class TimeStep(Stage):
         if self.motion or not s.limits:
             s.static_limits = self.local_limits(s)
         cause, pid = integrate.check_state(s.i0, s.i1, P["kind"], P["id"], P["x"], P["y"], P["vx"], P["vy"],
-                                           P["U"], P["T"], P["rho"], P["rho0"], s.layout.box, self.band,
+                                           P["U"], P["T"], P["rho"], P["rho0"], s.layout.bounds, self.band,
                                            self.motion, self.T_band)
         code = -(float(cause) * 2.0**40 + float(max(pid, 0))) if cause else 0.0
         values = [s.static_limits[k] for k in timestep.LIMITS] + [code]
@@ -435,7 +436,9 @@ def stabiliser_stages(scene, layout, motion):
     if motion and shifting > 0:
         kernel = KERNELS[scene["particles"]["kernel"]]
         w_dx = float(kernel_w(kernel, layout.dx / h, normalisation(kernel, 2, h)))
-        shift = Shifting(shifting * h * h, w_dx, stabilisers.MAX_SHIFT * layout.dx, layout.extent)
+        Lx, Ly = layout.extent      # no wall to keep off along a periodic x
+        x_range = (-math.inf, math.inf) if layout.periodic_x else (0.0, Lx)
+        shift = Shifting(shifting * h * h, w_dx, stabilisers.MAX_SHIFT * layout.dx, x_range + (0.0, Ly))
     return density_step, density_setup, shift
 
 

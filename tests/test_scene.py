@@ -1,7 +1,9 @@
 """Scene schema, validation errors, --set overrides, TOML round trip, built-in scenes."""
+import math
 import copy
 import tomllib
 
+import numpy as np
 import pytest
 
 from psph.errors import PsphError, SceneError
@@ -410,3 +412,39 @@ def test_layout_built_for_a_selection_equals_the_full_layout_there():
     assert np.array_equal(P["m"], P["rho0"] / part.n0) and np.array_equal(P["U"], P["cp"] * P["T"])
     part.release()
     assert part.initial is None and part.n_total == full.n_total
+
+
+# ------------------------------------------------------------------ periodic x
+@pytest.mark.parametrize("overrides, path, text", [
+    (["walls.right.type=adiabatic"], "walls.right.type", "must be 'periodic' too"),
+    (["walls.left.type=fixed", "walls.left.T=20"], "walls.left.type", "must be 'periodic' too"),
+    (["walls.top.type=periodic"], "walls.top.type", "supported along x only"),
+    (["domain.size=[3e-4, 1e-3]"], "domain.size", "at least 3 kernel supports along x"),
+    (["walls.left.type=periodc"], "walls.left.type", "periodic"),
+    (["bodies=[{shape = \"circle\", center = [1e-4, 5e-4], radius = 2e-4, T = 30.0}]"], "bodies[0].center",
+     "crosses the periodic seam"),
+])
+def test_periodic_walls_errors(overrides, path, text):
+    with pytest.raises(SceneError) as info:
+        load_scene("poiseuille", overrides)
+    assert info.value.path == path and text in info.value.message, str(info.value)
+
+
+def test_periodic_layout_has_no_side_walls():
+    from psph.scene.layout import build_layout
+    lay = build_layout(load_scene("poiseuille"))
+    P = lay.initial
+    assert lay.periodic_x and lay.box[0] == 0.0 and lay.box[2] == pytest.approx(1e-3)
+    assert lay.bounds[0] == -math.inf and lay.bounds[2] == math.inf and lay.bounds[1] == lay.box[1]
+    walls = P["kind"] == 1
+    assert P["x"][walls].min() > 0 and P["x"][walls].max() < 1e-3       # only the plates, below and above
+    assert np.all((P["y"][walls] < 0) | (P["y"][walls] > 1e-3))
+    assert lay.count(1) == 2 * lay.layers * lay.nx
+
+
+def test_readme_lists_every_scene_key():
+    """The README's field table is generated from the schema; a key added without it fails here."""
+    from pathlib import Path
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    missing = [full for full, *_ in reference() if f"| `{full}` |" not in readme]
+    assert not missing, f"README.md field table lacks {missing}: regenerate it from psph.scene.schema.reference()"

@@ -88,8 +88,8 @@ def test_plate_series_solves_the_heat_equation_with_fixed_edges():
     assert T(np.array([xs]), np.array([ys]), t)[0] == pytest.approx(40.0 + 40.0 * direct, rel=1e-12)
 
 
-def test_hooks_and_cavity_table():
-    assert set(refs.REFERENCES) >= {"erf-half-planes", "plate-fixed-walls", "poiseuille", "de-vahl-davis"}
+def test_references_and_cavity_table():
+    assert set(refs.REFERENCES) >= {"erf-half-planes", "plate-fixed-walls", "poiseuille"}
     assert refs.de_vahl_davis(1e5)["Nu_mean"] == 4.519
     assert refs.DE_VAHL_DAVIS_1983["Pr"] == 0.71 and "de Vahl Davis" in refs.DE_VAHL_DAVIS_1983["source"]
     # Poiseuille: at rest at t = 0, the parabola F y (L - y) / (2 nu) at late times
@@ -102,7 +102,8 @@ def test_hooks_and_cavity_table():
 def test_reference_detection(tmp_path):
     plate = tmp_path / "plate.toml"
     plate.write_text(PLATE_TOML)
-    cases = {"solid-conduction": "erf-half-planes", str(plate): "plate-fixed-walls", "demo": None}
+    cases = {"solid-conduction": "erf-half-planes", str(plate): "plate-fixed-walls", "demo": None,
+             "poiseuille": "poiseuille", "cavity": None}
     for case, expected in cases.items():
         scene = load_scene(case)
         found = refs.find_reference(scene, build_layout(scene))
@@ -181,3 +182,32 @@ def test_study_bad_options(capsys):
     assert "--kernel: unknown kernel 'quintic'" in capsys.readouterr().err
     assert main(["study", "solid-conduction", "--dx", "0.004,abc"]) == 2
     assert "--dx: expected comma-separated numbers, got 'abc'" in capsys.readouterr().err
+
+
+def test_poiseuille_series_solves_the_flow_equation():
+    """u_t = nu u_yy + F with u = 0 on both plates, from rest: the Morris et al. (1997) series."""
+    L, F, nu = 1e-3, 2e-4, 1e-6
+    y, t, hy, ht = np.linspace(0.1, 0.9, 9) * L, 0.05, 1e-6, 1e-5
+    u = lambda yy, tt: refs.poiseuille_transient(yy, tt, L, F, nu)  # noqa: E731
+    u_t = (u(y, t + ht) - u(y, t - ht)) / (2 * ht)
+    u_yy = (u(y + hy, t) - 2 * u(y, t) + u(y - hy, t)) / hy**2
+    np.testing.assert_allclose(u_t, nu * u_yy + F, rtol=1e-4, atol=1e-4 * F)
+    assert np.abs(u(np.array([0.0, L]), 0.3)).max() < 1e-15
+
+
+def test_study_poiseuille_converges(tmp_path, capsys):
+    """Plane Poiseuille flow (periodic x, no-slip plates) converges to the series solution: at 10, 20
+    and 40 particles across the gap the steady-state velocity error falls at about order 1.5 (measured
+    1.9 %, 0.58 %, 0.20 % of u0). A viscous Laplacian left with its lattice error (1 % for the cubic
+    spline at h/dx = 1.3) stalls at ~0.9 % and fails the finest bound and the order."""
+    assert main(["study", "poiseuille", "--dx", "1e-4,5e-5,2.5e-5", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    rows = read_rows(tmp_path / "study.csv")
+    assert [(r["reference"], r["status"]) for r in rows] == [("poiseuille", "ok")] * 3
+    u0 = 2e-4 * 1e-3**2 / (8 * 1e-6)
+    errors = [r["err_max"] / u0 for r in rows]
+    assert errors[0] > errors[1] > errors[2] > 0, errors
+    assert errors[2] < 0.003, errors                   # 0.2 % of the peak speed at 40 across
+    assert observed_orders(rows)[("cubic", 0.25)] > 1.2
+    assert all(int(r["n_measured"]) == int(r["material_particles"]) for r in rows)   # every fluid particle
+    assert "err max [m/s]" in out and "max |vx - vx_exact|" in out

@@ -110,22 +110,24 @@ class Comm:
         got = self.shift(np.array([[n]], dtype=np.int64), dest, source, 1 if source >= 0 else 0)
         return int(got[0, 0]) if source >= 0 else 0
 
-    def exchange(self, sends, sources, width: int, tag: int = 11) -> list:
-        """Point-to-point with the neighbours in one round: every (rows x width float64 array, dest)
-        of `sends` goes out while one message is received from each rank in `sources`, of whatever
-        row count it has (-1 entries: nothing sent or received, an empty array returned)."""
+    def exchange(self, sends, sources, width: int) -> list:
+        """Point-to-point with the neighbours in one round: every (rows x width float64 array, dest, tag)
+        of `sends` goes out while one message is received for each (source, tag) of `sources`, of
+        whatever row count it has (source -1: nothing sent or received, an empty array returned).
+        Distinct tags keep two messages between the same pair of ranks apart (a periodic strip on two
+        ranks has the other rank on both sides)."""
         if self.size == 1:
             return [np.empty((0, width)) for _ in sources]
         t = time.perf_counter()
         requests = []
-        for buf, dest in sends:
+        for buf, dest, tag in sends:
             if dest >= 0:
                 buf = np.ascontiguousarray(buf, dtype=np.float64)
                 requests.append(self.mpi.Isend(buf, dest=dest, tag=tag))
                 self.bytes_sent += buf.nbytes
         out = []
         status = MPI.Status()
-        for src in sources:
+        for src, tag in sources:
             if src < 0:
                 out.append(np.empty((0, width)))
                 continue
@@ -146,7 +148,7 @@ class Comm:
             # one round with the only other rank instead of counts first, then rows
             other = 1 - self.rank
             start = int(counts[:other].sum())
-            return self.exchange([(send[start:start + counts[other]], other)], [other], send.shape[1], tag=12)[0]
+            return self.exchange([(send[start:start + counts[other]], other, 12)], [(other, 12)], send.shape[1])[0]
         t = time.perf_counter()
         recv_counts = np.empty(self.size, dtype=np.int64)
         self.mpi.Alltoall(counts, recv_counts)

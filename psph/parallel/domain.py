@@ -6,6 +6,12 @@ column of its right neighbour. Local arrays are laid out [left halo | owned | ri
 all sorted by (column, row, id), which is the global order: neighbour sums are therefore
 the same on any number of ranks (see psph.sph.neighbours).
 
+A periodic x (Grid.periodic_x) closes the ring of strips: the first rank's left neighbour is the
+last rank and the other way round (on one rank, the rank itself). A halo copy that crosses the
+seam is placed one period away from its owner, in the virtual column -1 or ncx, so the pair
+kernels need to know nothing about periodicity; a particle that drifts across the seam is
+wrapped back into [x0, x0 + period) before it is sorted, and migrates like any other.
+
 Messages carry many fields as the columns of one float64 matrix; integer fields travel as
 their int64 bit patterns viewed as float64, so every value arrives bit for bit.
 """
@@ -64,6 +70,19 @@ def leaving_rows(cx, edges, rank, counts, out):
     return k
 
 
+@njit(cache=True)
+def wrap_periodic(x, x0, period):
+    """Positions that drifted across the periodic seam back into [x0, x0 + period)."""
+    x1 = x0 + period
+    for i in range(x.shape[0]):
+        if x[i] >= x1:
+            x[i] -= period
+        elif x[i] < x0:
+            x[i] += period
+            if x[i] >= x1:      # -tiny + period rounds to the period itself
+                x[i] = x0
+
+
 def pack(P: Particles, fields, index) -> np.ndarray:
     """Rows P[index] of `fields` as one (rows, len(fields)) float64 matrix."""
     rows = len(range(*index.indices(len(P)))) if isinstance(index, slice) else len(index)
@@ -108,8 +127,12 @@ class Domain:
     def __init__(self, comm, grid):
         self.comm, self.grid = comm, grid
         self.rank, self.size = comm.rank, comm.size
-        self.left = self.rank - 1 if self.rank > 0 else -1
-        self.right = self.rank + 1 if self.rank < self.size - 1 else -1
+        self.periodic, self.period = grid.periodic_x, grid.period
+        if self.periodic:       # a ring of strips; alone, a rank is its own neighbour on both sides
+            self.left, self.right = (self.rank - 1) % self.size, (self.rank + 1) % self.size
+        else:
+            self.left = self.rank - 1 if self.rank > 0 else -1
+            self.right = self.rank + 1 if self.rank < self.size - 1 else -1
         self.edges = None
         self.rebalances = 0
         self.migrated = 0
@@ -207,6 +230,8 @@ class Domain:
         g, ncy = self.grid, self.grid.ncy
         lo, hi = int(self.edges[self.rank]), int(self.edges[self.rank + 1])
         n_src = len(owned)
+        if self.periodic:
+            wrap_periodic(owned["x"], g.x0, self.period)
         # cell keys of the owned particles, then of the arrivals after them
         key_cx, key_cy = self._keys.views(n_src)
         cell_coordinates(owned["x"], owned["y"], g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy, key_cx, key_cy)
@@ -264,13 +289,15 @@ class Domain:
         if total > n:
             unpack(left_halo, PERSISTENT, P, slice(0, i0))
             unpack(right_halo, PERSISTENT, P, slice(i1, total))
+            self._place_images(P)
             for f in DERIVED_FIELDS:    # zero until update_halo refreshes them
                 P[f][:i0] = 0
                 P[f][i1:] = 0
-        for part in (slice(0, i0), slice(i1, total)):
+        for part, column in ((slice(0, i0), lo - 1), (slice(i1, total), hi)):
             if part.stop > part.start:
                 cell_coordinates(P["x"][part], P["y"][part], g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy,
                                  nb_cx[part], nb_cy[part])
+                nb_cx[part] = column    # a halo is one column (virtual, -1 or ncx, across a periodic seam)
         col_lo = lo - 1 if self.left >= 0 else lo
         col_hi = hi + 1 if self.right >= 0 else hi
         (cell_start,) = self._local_start.views((col_hi - col_lo) * ncy + 1)
@@ -298,35 +325,52 @@ class Domain:
         """My first column (rows send_left of the new order) goes left, my last column right, with
         the persistent fields; returns the (left halo, right halo) rows received, in one round."""
         width = len(PERSISTENT)
-        if self.size == 1:
+        if self.size == 1 and not self.periodic:
             return np.empty((0, width)), np.empty((0, width))
-        sends = []
-        for sl, dest in ((send_left, self.left), (send_right, self.right)):
-            if dest >= 0:
-                buf = pack_ordered(first, second, PERSISTENT, order[sl])
-                sends.append((buf, dest))
-                self.halo_bytes += buf.nbytes
-        left_halo, right_halo = self.comm.exchange(sends, [self.left, self.right], width, tag=8)
-        return left_halo, right_halo
+        to_left, to_right = (pack_ordered(first, second, PERSISTENT, order[sl]) if dest >= 0 else None
+                             for sl, dest in ((send_left, self.left), (send_right, self.right)))
+        return self._swap_with_neighbours(to_left, to_right, width, tag=8)
+
+    def _swap_with_neighbours(self, to_left, to_right, width, tag):
+        """Send to_left to the left neighbour and to_right to the right one (None: no neighbour) in
+        one round; returns (from left, from right). A message travelling right carries tag + 1, one
+        travelling left tag, so the two messages of a two-rank ring (the other rank is both
+        neighbours) cannot be confused. Alone on a periodic ring, a rank's own columns are its halos."""
+        if self.size == 1:
+            empty = np.empty((0, width))
+            return (to_right if to_right is not None else empty), (to_left if to_left is not None else empty)
+        sends = [(buf, dest, tag + k) for k, (buf, dest) in enumerate(((to_left, self.left), (to_right, self.right)))
+                 if buf is not None]
+        self.halo_bytes += sum(buf.nbytes for buf, _, _ in sends)
+        return self.comm.exchange(sends, [(self.left, tag + 1), (self.right, tag)], width)
+
+    def _place_images(self, P):
+        """Halo copies that came across the periodic seam lie one period away from their owners."""
+        if not self.periodic:
+            return
+        i0, i1 = self._layout
+        n_left, n_right = self.halo_sizes
+        if self.rank == 0:
+            P["x"][:i0] -= self.period
+        if self.rank == self.size - 1:
+            P["x"][i1:i1 + n_right] += self.period
 
     def update_halo(self, P, fields):
         """Refresh exactly `fields` of the halo copies from their owners (positions unchanged)."""
-        if self.size == 1 or not fields:
+        if not fields or (self.size == 1 and not self.periodic):
             return
         i0, i1 = self._layout
         nl, nr = self.halo_sizes
         fields = tuple(fields)
-        sends = []
-        for sl, dest in ((self._send[0], self.left), (self._send[1], self.right)):
-            if dest >= 0:
-                buf = pack(P, fields, slice(sl.start + i0, sl.stop + i0))     # owned -> local indices
-                sends.append((buf, dest))
-                self.halo_bytes += buf.nbytes
-        from_left, from_right = self.comm.exchange(sends, [self.left, self.right], len(fields), tag=9)
+        to_left, to_right = (pack(P, fields, slice(sl.start + i0, sl.stop + i0)) if dest >= 0 else None  # owned -> local
+                             for sl, dest in ((self._send[0], self.left), (self._send[1], self.right)))
+        from_left, from_right = self._swap_with_neighbours(to_left, to_right, len(fields), tag=10)
         if self.left >= 0:
             unpack(from_left, fields, P, slice(0, nl))
         if self.right >= 0:
             unpack(from_right, fields, P, slice(i1, i1 + nr))
+        if "x" in fields:
+            self._place_images(P)
         self.halo_updates += 1
 
     # --- load balance ---------------------------------------------------------------------

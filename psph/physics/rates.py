@@ -32,11 +32,12 @@ def pair_inputs(count, kind, n, vx, vy, wall_vx, wall_vy, inv_n2, seen_vx, seen_
 
 
 @njit(cache=True)
-def interaction_rates(i0, i1, nb, kp, do_momentum, do_conduction, conduction_scale, gravity, viscous, kind,
+def interaction_rates(i0, i1, nb, kp, do_momentum, do_conduction, conduction_scale, gravity, viscous_scale, kind,
                       x, y, vx, vy, wall_vx, wall_vy, m, n, p, mu, T, kappa, ax, ay, dUdt,
                       inv_n2, seen_vx, seen_vy):
     """Acceleration (ax, ay) and/or dU/dt of owned material particles; boundaries get 0.
-    conduction_scale is the lattice calibration of psph.sph.kernels.lattice_laplacian_ratio.
+    conduction_scale and viscous_scale (0: inviscid) are the lattice calibrations of
+    psph.sph.kernels.lattice_laplacian_ratio.
     inv_n2, seen_vx, seen_vy: scratch arrays, one entry per local particle (halos included)."""
     kernel, h, sigma, support2 = kp
     inv_h = 1.0 / h
@@ -89,7 +90,7 @@ def interaction_rates(i0, i1, nb, kp, do_momentum, do_conduction, conduction_sca
                 py = 0.0
                 q = 0.0
                 if do_momentum:
-                    px, py = momentum_pair(F, dx, dy, pi_term, inv_ni2, p[j], inv_n2[j], viscous, mu_i, mu[j],
+                    px, py = momentum_pair(F, dx, dy, pi_term, inv_ni2, p[j], inv_n2[j], viscous_scale, mu_i, mu[j],
                                            vxi - seen_vx[j], vyi - seen_vy[j])
                 if do_conduction:
                     q = conduction_pair(F, r2, eta2, kappa_i, kappa[j], T_i, T[j], n_i, n[j])

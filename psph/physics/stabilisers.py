@@ -46,13 +46,14 @@ def density_diffusion_pair(coefficient, F, n_i, n_j):
 
 
 @njit(cache=True)
-def shift_positions(i0, i1, nb, kp, coefficient, anti_clumping, w_dx, max_shift, extent, kind, x, y, m, n, rho0):
+def shift_positions(i0, i1, nb, kp, coefficient, anti_clumping, w_dx, max_shift, region, kind, x, y, m, n, rho0):
     """Shift owned fluid particles by -coefficient * grad C (coefficient = A h^2), every shift
-    computed from the unshifted positions before any is applied. Returns the largest shift."""
+    computed from the unshifted positions before any is applied; never out of region = (x0, x1,
+    y0, y1), the material region (infinite along a periodic x). Returns the largest shift."""
     kernel, h, sigma, support2 = kp
     inv_h = 1.0 / h
     inv_w_dx = 1.0 / w_dx
-    Lx, Ly = extent
+    x_lo, x_hi, y_lo, y_hi = region
     count = i1 - i0
     sx = np.zeros(count)
     sy = np.zeros(count)
@@ -90,10 +91,10 @@ def shift_positions(i0, i1, nb, kp, coefficient, anti_clumping, w_dx, max_shift,
             ddx *= scale
             ddy *= scale
             length = max_shift
-        # never into a wall: the walls lie outside the material region [0, Lx] x [0, Ly]
-        if x[i] + ddx < 0.0 or x[i] + ddx > Lx:
+        # never into a wall: the walls lie outside the material region
+        if x[i] + ddx < x_lo or x[i] + ddx > x_hi:
             ddx = 0.0
-        if y[i] + ddy < 0.0 or y[i] + ddy > Ly:
+        if y[i] + ddy < y_lo or y[i] + ddy > y_hi:
             ddy = 0.0
         k = i - i0
         sx[k] = ddx

@@ -2,7 +2,8 @@
 
 Particles lie on a square lattice of spacing dx with the material region [0, nx dx] x [0, ny dx]
 (nx = round(Lx/dx)); walls are `layers` rows of the same lattice outside each closed side,
-the vertical walls owning the corners. Ids are 0..N-1: material, then walls, then bodies.
+the vertical walls owning the corners. With periodic left and right sides (walls.left.type =
+walls.right.type = "periodic") x has the period nx dx and there are no side walls. Ids are 0..N-1: material, then walls, then bodies.
 
 Every rank builds the same layout (it is cheap and deterministic), but only the particles it
 selects are built in full: the positions of all particles decide the strips (`select`), the
@@ -32,6 +33,7 @@ class Geometry:
     nx: int                # lattice columns and rows of the material region
     ny: int
     n0: float              # lattice number density, mass = rho0 / n0
+    periodic_x: bool = False  # x is periodic with period nx dx (no left and right walls)
 
     @property
     def extent(self) -> tuple:
@@ -40,9 +42,17 @@ class Geometry:
 
     @property
     def box(self) -> tuple:
-        """(x0, y0, x1, y1) including walls: leaving it is a blow-up."""
+        """(x0, y0, x1, y1) including walls: the cell grid's box; along a periodic x, one period."""
         pad = self.layers * self.dx
-        return (-pad, -pad, self.nx * self.dx + pad, self.ny * self.dx + pad)
+        xpad = 0.0 if self.periodic_x else pad
+        return (-xpad, -pad, self.nx * self.dx + xpad, self.ny * self.dx + pad)
+
+    @property
+    def bounds(self) -> tuple:
+        """(x0, y0, x1, y1) a particle must stay in (leaving it is a blow-up): the box, open along a
+        periodic x (a particle crossing the seam is wrapped, not lost)."""
+        x0, y0, x1, y1 = self.box
+        return (-math.inf, y0, math.inf, y1) if self.periodic_x else (x0, y0, x1, y1)
 
 
 @dataclass
@@ -87,6 +97,11 @@ class Layout(Geometry):
         self.initial = None
 
 
+def periodic_x(scene) -> bool:
+    """Are the left and right sides periodic (the schema allows both or neither)?"""
+    return scene["walls"]["left"]["type"] == "periodic"
+
+
 def wall_layers(scene) -> int:
     p = scene["particles"]
     layers = int(scene["walls"].get("layers", 0) or 0)
@@ -121,7 +136,8 @@ def geometry(scene) -> Geometry:
     Lx, Ly = scene["domain"]["size"]
     kernel = KERNELS[p["kernel"]]
     return Geometry(dx, p["h_over_dx"] * dx, wall_layers(scene), max(1, int(round(Lx / dx))),
-                    max(1, int(round(Ly / dx))), lattice_number_density(kernel, p["h_over_dx"]) / dx**2)
+                    max(1, int(round(Ly / dx))), lattice_number_density(kernel, p["h_over_dx"]) / dx**2,
+                    periodic_x(scene))
 
 
 @dataclass
@@ -171,7 +187,7 @@ def _groups(scene, geo) -> list:
     }
     for side, (i0, i1, j0, j1) in sides.items():
         spec = walls[side]
-        if spec["type"] == "open":
+        if spec["type"] in ("open", "periodic"):
             continue
         wx, wy = _lattice(i0, i1, j0, j1, dx)
         if side in ("left", "right"):
@@ -230,8 +246,8 @@ def build_layout(scene, select=None) -> Layout:
         start += len(g.x)
     if total == 0:
         T_lo = T_hi = 0.0
-    return Layout(geo.dx, geo.h, geo.layers, geo.nx, geo.ny, geo.n0, Particles(initial), counts, (T_lo, T_hi),
-                  kappa_fluid, mu_max, nu_fluid, tuple(sorted(rho0_fluid)))
+    return Layout(geo.dx, geo.h, geo.layers, geo.nx, geo.ny, geo.n0, geo.periodic_x, Particles(initial), counts,
+                  (T_lo, T_hi), kappa_fluid, mu_max, nu_fluid, tuple(sorted(rho0_fluid)))
 
 
 def _boundary_kappa(kappa):

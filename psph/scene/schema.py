@@ -103,10 +103,11 @@ WALL_KAPPA = field("number", "wall thermal conductivity (absent: perfect reservo
 
 def wall_side(name):
     return table({
-        "type": field("str", "boundary type ('open' = no wall particles)", "adiabatic"),
+        "type": field("str", "boundary type ('open' = no wall particles; 'periodic', left and right together: "
+                      "x wraps around with period domain.size[0])", "adiabatic"),
         "T": temperature("fixed wall temperature"),
         "kappa": WALL_KAPPA,
-    }, f"{name} wall", select="type", variants={"adiabatic": {}, "fixed": {"T": REQUIRED}, "open": {}})
+    }, f"{name} wall", select="type", variants={"adiabatic": {}, "fixed": {"T": REQUIRED}, "open": {}, "periodic": {}})
 
 
 SCHEMA = table({
@@ -408,6 +409,41 @@ def _check_open_walls(scene):
                 "use 'adiabatic' or set physics.motion = false"))
 
 
+PERIODIC_MIN_COLUMNS = 3     # kernel supports along a periodic x (the halo columns must be distinct)
+
+
+def _check_periodic(scene):
+    walls = scene["walls"]
+    for side in ("bottom", "top"):
+        if walls[side]["type"] == "periodic":
+            raise SceneError(f"walls.{side}.type", (
+                "'periodic' is supported along x only (walls.left and walls.right together); "
+                "use 'adiabatic', 'fixed' or 'open'"))
+    left, right = (walls[s]["type"] == "periodic" for s in ("left", "right"))
+    if left != right:
+        other = "right" if left else "left"
+        raise SceneError(f"walls.{other}.type", (
+            f"must be 'periodic' too: walls.{'left' if left else 'right'} is periodic, and a periodic x "
+            "needs both side walls periodic"))
+    if left:
+        from psph.sph.kernels import SUPPORT
+        p = scene["particles"]
+        dx = p["dx"]
+        period = max(1, round(scene["domain"]["size"][0] / dx)) * dx
+        support = SUPPORT * p["h_over_dx"] * dx
+        if period < PERIODIC_MIN_COLUMNS * support:
+            raise SceneError("domain.size", (
+                f"a periodic x needs at least {PERIODIC_MIN_COLUMNS} kernel supports along x "
+                f"({PERIODIC_MIN_COLUMNS * support:g} m at dx = {dx:g} m, h/dx = {p['h_over_dx']:g}); the period is "
+                f"{period:g} m: make domain.size[0] larger or particles.dx smaller"))
+        for i, body in enumerate(scene.get("bodies", [])):
+            (cx, _), R = body["center"], body["radius"]
+            if cx - R < 0.0 or cx + R > period:
+                raise SceneError(f"bodies[{i}].center", (
+                    f"the body (x from {cx - R:g} to {cx + R:g} m) crosses the periodic seam at x = 0 = {period:g} m, "
+                    "which bodies cannot; move it inside [0, domain.size[0]]"))
+
+
 def _check_density_band(scene):
     lower, upper = scene["checks"]["density_band"]
     if not lower < upper:
@@ -430,7 +466,7 @@ def _check_stabilisers(scene):
                 "acts only on moving particles; set physics.motion = true or stabilisers." + key + " = 0"))
 
 
-CROSS_CHECKS = (_check_dx, _check_boxes, _check_open_walls, _check_density_band, _check_stabilisers)
+CROSS_CHECKS = (_check_dx, _check_boxes, _check_open_walls, _check_periodic, _check_density_band, _check_stabilisers)
 
 
 def _check_boussinesq(scene):

@@ -14,14 +14,25 @@ from numba import njit
 
 
 class Grid:
-    """Global cell grid: origin (x0, y0), square cells of side `cell`, ncx columns x ncy rows."""
+    """Global cell grid: origin (x0, y0), square cells of side `cell`, ncx columns x ncy rows.
 
-    def __init__(self, x0: float, y0: float, x1: float, y1: float, cell: float):
+    periodic_x: x is periodic with period x1 - x0, which must then be whole columns: the cells are
+    widened (never narrowed: a cell stays >= the kernel support) to the largest width that divides it.
+    """
+
+    def __init__(self, x0: float, y0: float, x1: float, y1: float, cell: float, periodic_x: bool = False):
+        self.periodic_x = bool(periodic_x)
+        if self.periodic_x:
+            ncx = max(1, int(np.floor((x1 - x0) / cell)))
+            while ncx > 1 and (x1 - x0) / ncx < cell:
+                ncx -= 1
+            cell = (x1 - x0) / ncx
         self.x0, self.y0, self.cell = float(x0), float(y0), float(cell)
-        self.ncx = max(1, int(np.ceil((x1 - x0) / cell)))
+        self.ncx = max(1, int(np.ceil((x1 - x0) / cell))) if not self.periodic_x else ncx
         self.ncy = max(1, int(np.ceil((y1 - y0) / cell)))
-        self.x1 = self.x0 + self.ncx * cell
+        self.x1 = float(x1) if self.periodic_x else self.x0 + self.ncx * cell
         self.y1 = self.y0 + self.ncy * cell
+        self.period = self.x1 - self.x0 if self.periodic_x else 0.0
 
     def column_of(self, x):
         return np.clip(((np.asarray(x) - self.x0) / self.cell).astype(np.int64), 0, self.ncx - 1)

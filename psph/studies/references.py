@@ -8,14 +8,18 @@ scene is that problem and returns a Comparison (how to score a finished run agai
                      T = Tm + (dT/2) erf(s / (2 sqrt(alpha t))), s = signed distance into the region.
   plate-fixed-walls  motion off, all four walls fixed at one T, uniform initial T, uniform material:
                      the Fourier double series of a plate cooled (or heated) from its edges.
-  poiseuille         hook: transient plane Poiseuille flow (Morris, Fox & Zhu 1997, eq. 21); no scene yet.
-  de-vahl-davis      hook: the differentially heated square cavity benchmark table (de Vahl Davis 1983);
-                     no cavity scene yet.
+  poiseuille         motion on, periodic x, no-slip walls at the bottom and top, uniform material, a body
+                     force along x only, started from rest: transient plane Poiseuille flow
+                     (Morris, Fox & Zhu 1997, eq. 21), scored on the velocity vx of every fluid particle.
+
+The differentially heated cavity is scored by its Nusselt number and velocity maxima, not pointwise:
+its table (de Vahl Davis 1983) is here, the scoring in psph.studies.measures.cavity_reference.
 
 REFERENCES maps each name to its Reference; find_reference(scene, layout) returns the first
 (name, Comparison) that applies, or None (then a study reports cost only).
-Errors are measured on material particles at least MARGIN_H smoothing lengths from every wall
-(kernel truncation and the wall model are a different error from the one being converged).
+Conduction errors are measured on material particles at least MARGIN_H smoothing lengths from every
+wall (kernel truncation and the wall model are a different error from the one being converged); the
+Poiseuille error on every fluid particle (the no-slip wall is what that benchmark tests).
 """
 from __future__ import annotations
 
@@ -139,26 +143,29 @@ def cavity_relative_errors(Ra: float, Nu_mean: float, u_max: float, v_max: float
 # --------------------------------------------------------------------------- scoring a run
 @dataclass
 class Comparison:
-    """How to score one run of a scene: exact(x, y, t) and the mask of particles measured."""
+    """How to score one run of a scene: exact(x, y, t) of the particle field `quantity` (in `units`)
+    and the mask of particles measured."""
     exact: Callable
     description: str
     margin: float                       # distance from the walls below which particles are not measured
     extent: tuple                       # (Lx, Ly) of the material region
     max_end_time: float = math.inf      # beyond it the reference no longer describes the scene
     params: dict = field(default_factory=dict)
+    quantity: str = "T"                 # the particle field compared
+    units: str = "C"
 
     def measured(self, x, y):
         Lx, Ly = self.extent
         m = self.margin
         return (x >= m) & (x <= Lx - m) & (y >= m) & (y <= Ly - m)
 
-    def errors(self, x, y, T, t) -> dict:
-        """max |T - T_exact| and the RMS ('L2') error over the measured material particles."""
-        x, y, T = (np.asarray(a, dtype=np.float64) for a in (x, y, T))
+    def errors(self, x, y, values, t) -> dict:
+        """max |q - q_exact| and the RMS ('L2') error of the quantity over the measured particles."""
+        x, y, values = (np.asarray(a, dtype=np.float64) for a in (x, y, values))
         sel = self.measured(x, y)
         if not np.any(sel):
             return dict(err_max=math.nan, err_l2=math.nan, n_measured=0)
-        diff = T[sel] - self.exact(x[sel], y[sel], t)
+        diff = values[sel] - self.exact(x[sel], y[sel], t)
         return dict(err_max=float(np.abs(diff).max()), err_l2=float(np.sqrt(np.mean(diff * diff))),
                     n_measured=int(sel.sum()))
 
@@ -258,16 +265,41 @@ def _detect_plate(scene, layout):
                       dict(a=a, b=b, T_initial=T_initial, T_wall=T_wall, alpha=alpha))
 
 
-def _no_scene_yet(scene, layout):
-    return None
+def _detect_poiseuille(scene, layout):
+    """Fluid between no-slip plates y = 0 and y = Ly, periodic in x, pushed along x by a uniform
+    body force from rest: nothing else may act (no heat-driven buoyancy, no bodies, no regions)."""
+    ph, walls = scene["physics"], scene["walls"]
+    if not (ph["motion"] and layout.periodic_x) or scene.get("bodies") or scene["initial"].get("regions"):
+        return None
+    if any(walls[s]["type"] == "open" for s in ("bottom", "top")) or ph["boussinesq"]["beta"] > 0:
+        return None
+    if float(scene["initial"].get("settle_time", 0.0) or 0.0) > 0:
+        return None     # not started from rest at t = 0
+    F, gy = (float(g) for g in ph["gravity"])
+    if F == 0.0 or gy != 0.0:
+        return None
+    if scene["eos"]["law"] in ("energy", "expansion") and ph["conduction"] and layout.T_range[0] != layout.T_range[1]:
+        return None     # a temperature-dependent pressure would drive a second flow
+    P = layout.initial
+    mat = _material_particles(layout)
+    mu, rho0 = P["mu"][mat], P["rho0"][mat]
+    if not np.any(mat) or np.ptp(mu) != 0.0 or np.ptp(rho0) != 0.0 or mu[0] <= 0:
+        return None
+    nu, height = float(mu[0] / rho0[0]), float(layout.extent[1])
+
+    def exact(x, y, t):
+        return poiseuille_transient(y, t, height, F, nu)
+
+    u0 = F * height**2 / (8.0 * nu)
+    return Comparison(exact, f"plane Poiseuille from rest (Morris et al. 1997): gap {height:.4g} m, F = {F:.4g} m/s^2, "
+                      f"nu = {nu:.4g} m^2/s, steady peak u0 = {u0:.4g} m/s", 0.0, layout.extent, math.inf,
+                      dict(height=height, body_force=F, nu=nu, u0=u0), quantity="vx", units="m/s")
 
 
 REFERENCES = {
     "erf-half-planes": Reference("erf-half-planes", "two half-planes in contact (erf)", _detect_erf),
     "plate-fixed-walls": Reference("plate-fixed-walls", "plate with all edges fixed (Fourier series)", _detect_plate),
-    # hooks: the functions exist, the scenes (and their detection) do not yet
-    "poiseuille": Reference("poiseuille", "transient plane Poiseuille flow (Morris et al. 1997)", _no_scene_yet),
-    "de-vahl-davis": Reference("de-vahl-davis", "heated square cavity, Pr = 0.71 (de Vahl Davis 1983)", _no_scene_yet),
+    "poiseuille": Reference("poiseuille", "transient plane Poiseuille flow (Morris et al. 1997)", _detect_poiseuille),
 }
 
 

@@ -3,12 +3,13 @@
 The ladder is the cartesian product of --dx, --kernel and --dt-safety. Each run is an ordinary
 in-process Simulation (on whatever communicator the study was launched with), one after the other,
 writing into OUT/runs/<tag>/. --dt-safety sets the safety constant of the time-step limit that
-governs the scene: time.conduction (eq. 4) when motion is off, time.cfl and time.force (eq. 3)
-when particles move.
+governs the scene: time.conduction (eq. 4) when motion is off, time.viscous when the viscous limit
+binds, else time.cfl and time.force (eq. 3).
 
 Each run is scored against the reference the scene matches (psph.studies.references): max and RMS
-error over the material particles at least 3h from the walls, and the max error on the centre line
-(the row of particles through the middle of the domain, furthest from the side walls). Scenes without
+error of the reference's quantity (T for conduction, vx for Poiseuille flow) over the particles it
+measures, and the max error on the centre line (the row of particles through the middle of the
+domain, furthest from the side walls). Scenes without
 a reference get cost columns only. The end time defaults to the scene's time.end, shortened to the
 reference's limit (for the erf case: before the adiabatic walls affect the measured region).
 
@@ -32,6 +33,7 @@ from psph.scene.layout import build_layout
 from psph.sph.kernels import KERNELS
 from psph.studies.references import find_reference
 from psph.studies.measures import cavity_reference
+from psph import timestep
 
 # heated cavity (de Vahl Davis), scored by psph.studies.measures: err_max = |relative Nu error|,
 # err_l2 = the worse relative velocity-maximum error
@@ -41,8 +43,10 @@ COLUMNS = ("run", "dx", "h", "kernel", "dt_safety", "end_time", "particles", "ma
            "steps", "dt_last", "wall_s", "particle_steps_per_s", "reference", "err_max", "err_l2",
            "err_centre_line", "n_measured", "status", "pareto") + CAVITY_COLUMNS
 ERROR_MEASURES = ("err_max", "err_l2", "err_centre_line")
-MEASURE_LABELS = {"err_max": "max |T - T_exact|", "err_l2": "RMS (L2) error",
-                  "err_centre_line": "centre-line max error"}
+def measure_labels(quantity="T"):
+    return {"err_max": f"max |{quantity} - {quantity}_exact|", "err_l2": "RMS (L2) error",
+            "err_centre_line": "centre-line max error"}
+
 CAVITY_LABELS = {"err_max": "|Nu / Nu_ref - 1|", "err_l2": "max |u_max / ref - 1|, |v_max / ref - 1|",
                  "err_centre_line": "-"}
 UNSTABLE_MARGIN = 0.01   # T leaving the initial range by this fraction of it breaks the maximum principle
@@ -78,8 +82,16 @@ def parse_kernels(text):
 
 
 def safety_keys(scene):
-    """The [time] constants --dt-safety sets: those of the limit that governs this scene."""
-    return ("cfl", "force") if scene["physics"]["motion"] else ("conduction",)
+    """The [time] constants --dt-safety sets: those of the limit that governs this scene at the start
+    (as `check` reports it): time.conduction (eq. 4) when motion is off, time.viscous when the viscous
+    limit binds a moving scene (a slow viscous flow such as Poiseuille), else time.cfl and time.force."""
+    if not scene["physics"]["motion"]:
+        return ("conduction",)
+    from psph.parallel import Comm
+    from psph.simulation import Simulation
+    quick = dict(scene, initial=dict(scene["initial"], settle_time=0.0))   # the limits at t = 0 suffice
+    name, _ = timestep.binding(Simulation(quick, Comm.local()).state.limits)
+    return ("viscous",) if name == "viscous" else ("cfl", "force")
 
 
 def _number(v):
@@ -144,14 +156,14 @@ def load_scene_with(case, overrides, setting, keys, end_time=None):
 
 
 # --------------------------------------------------------------------------- one run
-def _gather_material(sim, comm):
+def _gather_material(sim, comm, quantity="T"):
     s = sim.state
     P, sl = s.P, s.owned()
     fl = P["kind"][sl] == FLUID
-    return comm.gather_arrays({f: P[f][sl][fl] for f in ("x", "y", "T")})
+    return comm.gather_arrays({f: P[f][sl][fl] for f in dict.fromkeys(("x", "y", "T", quantity))})
 
 
-def _centre_line_errors(comparison, x, y, T, t, dx):
+def _centre_line_errors(comparison, x, y, values, t, dx):
     """Max error on the particle row through the middle of the domain (parallel to x)."""
     Ly = comparison.extent[1]
     rows = np.unique(np.round(y / dx, 6))
@@ -161,7 +173,7 @@ def _centre_line_errors(comparison, x, y, T, t, dx):
     line &= (x >= m) & (x <= Lx - m)
     if not np.any(line):
         return math.nan
-    return float(np.abs(T[line] - comparison.exact(x[line], y[line], t)).max())
+    return float(np.abs(values[line] - comparison.exact(x[line], y[line], t)).max())
 
 
 def run_one(index, setting, case, keys, overrides, end_time, comm, out_dir):
@@ -177,7 +189,7 @@ def run_one(index, setting, case, keys, overrides, end_time, comm, out_dir):
     except BlowUp:
         status = "blow-up"   # run.json in the run's directory has the message
     wall = float(comm.max_array([sim.wall_seconds])[0])
-    fields = _gather_material(sim, comm)
+    fields = _gather_material(sim, comm, found[1].quantity if found else "T")
     row = dict(run=index, dx=setting.dx, h=sim.layout.h, kernel=setting.kernel, dt_safety=setting.safety,
                end_time=sim.state.t, particles=sim.n_total, material_particles=sim.counts["fluid"],
                ranks=comm.size, steps=sim.steps_run, dt_last=sim.state.dt, wall_s=wall,
@@ -192,8 +204,9 @@ def run_one(index, setting, case, keys, overrides, end_time, comm, out_dir):
             status = row["status"] = "unstable"
         if found:
             comparison = found[1]
-            row.update(comparison.errors(x, y, T, sim.state.t))
-            row["err_centre_line"] = _centre_line_errors(comparison, x, y, T, sim.state.t, setting.dx)
+            values = fields[comparison.quantity]
+            row.update(comparison.errors(x, y, values, sim.state.t))
+            row["err_centre_line"] = _centre_line_errors(comparison, x, y, values, sim.state.t, setting.dx)
         cavity = cavity_reference(scene)
         if cavity is not None:
             m = cavity.score(os.path.join(run_dir, "snapshots.h5"))
@@ -265,12 +278,17 @@ def _cell(v):
     return v
 
 
-TABLE = (  # (column, heading, format)
-    ("run", "run", "{}"), ("dx", "dx [m]", "{:.5g}"), ("kernel", "kernel", "{}"), ("dt_safety", "dt-safety", "{:g}"),
-    ("particles", "particles", "{}"), ("steps", "steps", "{}"), ("wall_s", "wall [s]", "{:.3g}"),
-    ("particle_steps_per_s", "p-steps/s", "{:.3g}"), ("err_max", "err max [C]", "{:.4g}"),
-    ("err_l2", "err L2 [C]", "{:.4g}"), ("err_centre_line", "err centre [C]", "{:.4g}"), ("status", "status", "{}"),
-    ("pareto", "pareto", "{}"))
+def result_table(units="C"):
+    """(column, heading, format) of the printed table, errors in `units`."""
+    return (
+        ("run", "run", "{}"), ("dx", "dx [m]", "{:.5g}"), ("kernel", "kernel", "{}"),
+        ("dt_safety", "dt-safety", "{:g}"), ("particles", "particles", "{}"), ("steps", "steps", "{}"),
+        ("wall_s", "wall [s]", "{:.3g}"), ("particle_steps_per_s", "p-steps/s", "{:.3g}"),
+        ("err_max", f"err max [{units}]", "{:.4g}"), ("err_l2", f"err L2 [{units}]", "{:.4g}"),
+        ("err_centre_line", f"err centre [{units}]", "{:.4g}"), ("status", "status", "{}"), ("pareto", "pareto", "{}"))
+
+
+TABLE = result_table()
 
 
 # the cavity's rows: its measures instead of temperature errors (relative errors in %)
@@ -308,13 +326,14 @@ def _tidy_log_axis(axis, values):
         axis.set_minor_formatter(NullFormatter())
 
 
-def plot_study(path, rows, case, reference_text, end_time, ranks):
+def plot_study(path, rows, case, reference_text, end_time, ranks, quantity="T", units="C"):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
 
     have_errors = any(math.isfinite(r["err_max"]) for r in rows)
-    labels = CAVITY_LABELS if any(r["reference"] == "de-vahl-davis" for r in rows) else MEASURE_LABELS
+    cavity = any(r["reference"] == "de-vahl-davis" for r in rows)
+    labels = CAVITY_LABELS if cavity else measure_labels(quantity)
     measures = ("err_max", "err_l2") if have_errors else ()
     fig = Figure(figsize=(13.0 if have_errors else 7.0, 5.8), dpi=110)
     FigureCanvasAgg(fig)
@@ -360,7 +379,7 @@ def plot_study(path, rows, case, reference_text, end_time, ranks):
         _tidy_log_axis(ax.yaxis, [r[measure] for r in ok])
         ax.margins(x=0.12, y=0.08)
         ax.set_xlabel("wall time per run [s]")
-        ax.set_ylabel(labels[measure] + (" [°C]" if labels is MEASURE_LABELS else ""))
+        ax.set_ylabel(labels[measure] + ("" if cavity else f" [{'°C' if units == 'C' else units}]"))
         ax.set_title(labels[measure] + "  (labels: dx in mm)", fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(handles=handles, fontsize=8.5, loc="best", framealpha=0.9,
@@ -401,7 +420,7 @@ def run_study(args, comm):
     say(f"psph study {base['name']}: {len(settings)} runs (dx x kernel x dt-safety on time.{'/'.join(keys)}) "
         f"to t = {end_time:.4g} s on {comm.size} rank(s), output in {out}")
     warm_up(args.scene, keys, overrides, settings, comm)
-    rows, reference_text = [], ""
+    rows, reference_text, quantity, units = [], "", "T", "C"
     for i, st in enumerate(settings):
         row = run_one(i, st, args.scene, keys, overrides, end_time, comm, out)
         rows.append(row)
@@ -409,10 +428,12 @@ def run_study(args, comm):
             scene = load_scene_with(args.scene, overrides, st, keys, end_time)
             found = find_reference(scene, build_layout(scene))
             reference_text = found[1].description if found else cavity_reference(scene).description
+            if found:
+                quantity, units = found[1].quantity, found[1].units
         if math.isfinite(row.get("err_Nu", math.nan)):
             err = f", Nu {row['err_Nu']:+.2%}, u_max {row['err_u']:+.2%}, v_max {row['err_v']:+.2%}"
         else:
-            err = f", err max {row['err_max']:.4g} C" if math.isfinite(row["err_max"]) else ""
+            err = f", err max {row['err_max']:.4g} {units}" if math.isfinite(row["err_max"]) else ""
         say(f"  [{i + 1}/{len(settings)}] dx {st.dx:.6g} m, {st.kernel}, dt-safety {st.safety:g}: "
             f"{row['particles']} particles, {row['steps']} steps, {row['wall_s']:.3g} s{err} ({row['status']})")
     if comm.rank == 0:
@@ -420,14 +441,15 @@ def run_study(args, comm):
             rows[i]["pareto"] = "yes"
         os.makedirs(out, exist_ok=True)
         write_csv(os.path.join(out, "study.csv"), rows)
-        png = plot_study(os.path.join(out, "study.png"), rows, base["name"], reference_text, end_time, comm.size)
-        print(format_table(rows, CAVITY_TABLE if cavity_reference(base) else TABLE))
+        png = plot_study(os.path.join(out, "study.png"), rows, base["name"], reference_text, end_time, comm.size,
+                         quantity, units)
+        print(format_table(rows, CAVITY_TABLE if cavity_reference(base) else result_table(units)))
         if reference_text:
             print(f"reference: {reference_text}")
             for measure in ERROR_MEASURES:
                 orders = observed_orders(rows, measure)
                 if orders:
-                    label = (CAVITY_LABELS if cavity_reference(base) else MEASURE_LABELS)[measure]
+                    label = (CAVITY_LABELS if cavity_reference(base) else measure_labels(quantity))[measure]
                     print(f"observed order in dx ({label}): " +
                           ", ".join(f"{k} dt-safety {s:g}: {p:.2f}" for (k, s), p in sorted(orders.items())))
         else:

@@ -28,6 +28,9 @@ SCENES = Path(__file__).resolve().parents[1] / "scenes"
 PIPE = str(SCENES / "pipe-small.toml")
 SLOSH = str(SCENES / "slosh-small.toml")
 COMPARED = ("x", "y", "vx", "vy", "T", "p", "rho", "U", "m", "kind")
+# the Poiseuille scene pushed ten times harder: the fluid moves most of a period, across the seam
+PERIODIC_FAST = ("particles.dx=1e-4", "eos.c0=2.5e-2", "physics.gravity=[2e-3, 0.0]", "time.end=3.0",
+                 "time.output_interval=0.5")
 
 world = MPI.COMM_WORLD
 
@@ -102,12 +105,28 @@ def owned_counts(sim):
 @pytest.mark.parametrize("scene", [
     ("demo", ["time.end=3.0", "time.output_interval=0.5"]),                 # moving, heated: ~310 steps
     ("solid-conduction", ["time.end=20.0", "time.output_interval=2.0"]),    # conduction only: ~250 steps
-], ids=["demo", "solid-conduction"])
+    ("poiseuille", list(PERIODIC_FAST)),                                      # periodic x: ~1 400 steps
+], ids=["demo", "solid-conduction", "poiseuille"])
 def test_snapshots_bitwise_equal_on_one_and_two_ranks(scene, shared_dir, rank_dir):
     ref, par, diffs = one_vs_two_ranks(scene, shared_dir, rank_dir)
     assert ref.steps_run == par.steps_run >= 200
     assert not diffs, "\n".join(diffs[:10])
     assert owned_counts(par).min() > 0
+
+
+# --- periodic x: a ring of two strips ----------------------------------------------------------
+@pytest.mark.mpi(min_size=2)
+def test_periodic_ring_on_two_ranks(shared_dir, rank_dir):
+    """On two ranks the other rank is the left and the right neighbour at once: both halos are
+    filled from it (its last column across the strip edge, its first across the seam), particles
+    migrate both ways round the ring, and every snapshot equals the 1-rank run bit for bit."""
+    ref, par, diffs = one_vs_two_ranks(("poiseuille", list(PERIODIC_FAST)), shared_dir, rank_dir)
+    stats = world.allgather(par.domain.stats())
+    assert not diffs, "\n".join(diffs[:10])
+    assert all(min(s["halo"]) > 0 for s in stats), stats
+    assert all(s["migrated"] > 0 for s in stats), stats
+    assert min(ref.domain.halo_sizes) > 0
+    assert ref.domain.halo_bytes == 0          # alone on the ring: the halos are copies, nothing is sent
 
 
 # --- migration ----------------------------------------------------------------------------------

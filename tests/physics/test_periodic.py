@@ -1,0 +1,92 @@
+"""Periodic x (walls.left/right.type = "periodic"): halo images one period away, wrapping at the
+seam, and the Poiseuille scene that needs them (psph.parallel.domain, psph.scene.layout)."""
+import numpy as np
+import pytest
+
+from psph.parallel import Comm
+from psph.particles import FLUID
+from psph.pipeline import Density, Neighbours
+from psph.scene import load_scene
+from psph.simulation import Simulation
+from psph.sph.kernels import SUPPORT
+from psph.sph.neighbours import Grid
+from psph.studies.references import poiseuille_transient
+
+L, NU = 1e-3, 1e-6          # the poiseuille scene's gap and kinematic viscosity
+
+
+def fluid(sim, *fields):
+    s = sim.state
+    P, sl = s.P, s.owned()
+    keep = P["kind"][sl] == FLUID
+    order = np.argsort(P["id"][sl][keep])
+    return {f: P[f][sl][keep][order] for f in ("id",) + fields}
+
+
+def test_periodic_grid_columns_divide_the_period():
+    for period, support in ((1e-3, 1.3e-4), (1.0, 0.3), (0.7, 0.7 / 3)):
+        g = Grid(0.0, -0.1, period, 1.1, support, periodic_x=True)
+        assert g.ncx * g.cell == pytest.approx(period, rel=1e-14) and g.cell >= support
+        assert g.ncx == int(period // support) or g.ncx * support <= period
+        assert g.x1 == period and g.period == period
+
+
+def test_periodic_lattice_has_no_seam():
+    """Every fluid particle of a row has the same number density, right next to the seam as in the
+    middle: the images across the seam stand in exactly for the missing side walls. Shifting the
+    whole lattice by 0.37 periods (so the seam cuts it elsewhere) changes no n beyond round-off."""
+    sim = Simulation(load_scene("poiseuille"), Comm())
+    before = fluid(sim, "x", "y", "n")
+    for row in np.unique(np.round(before["y"] / 5e-5, 6)):
+        n_row = before["n"][np.isclose(before["y"] / 5e-5, row)]
+        assert np.ptp(n_row) <= 1e-13 * n_row.mean()
+    s = sim.state
+    s.P["x"][s.i0:s.i1] += 0.37 * L          # unwrapped: Neighbours must wrap them back
+    for stage in (Neighbours(), Density()):
+        stage.run(s)
+    after = fluid(sim, "x", "y", "n")
+    assert after["x"].min() >= 0.0 and after["x"].max() < L
+    np.testing.assert_allclose(after["n"], before["n"], rtol=1e-12)
+
+
+def test_poiseuille_profile_from_rest_to_steady(tmp_path):
+    """20 particles across the gap: within 0.7 % of the series solution's peak speed at every output
+    from the start-up (t = 0.1 s, when the centre has 40 % of u0) to steady flow (t = 1 s)."""
+    from psph.io import list_steps, read_snapshot
+    sim = Simulation(load_scene("poiseuille"), Comm(), out_dir=str(tmp_path))
+    sim.run()
+    u0 = 2e-4 * L**2 / (8 * NU)
+    h5 = str(tmp_path / "snapshots.h5")
+    steps = list_steps(h5)
+    assert len(steps) == 11
+    for index, *_ in steps[1:]:
+        snap, attrs = read_snapshot(h5, index)
+        fl = snap["kind"] == FLUID
+        exact = poiseuille_transient(snap["y"][fl], attrs["time"], L, 2e-4, NU)
+        err = np.abs(snap["vx"][fl] - exact).max()
+        assert err < 0.007 * u0, (attrs["time"], err / u0)
+        assert np.abs(snap["vy"][fl]).max() < 3e-3 * u0     # weak compressibility: 0.11 % at 1 s
+
+
+def test_particles_cross_the_seam(tmp_path):
+    """Ten times the body force (u0 = 2.5e-4 m/s, the fluid moves most of a period in 3 s): particles
+    leave at x = Lx and come back at x = 0; the count, the mass and the x-independence of the flow
+    (every row moves as one) survive, and the profile still follows the series solution."""
+    F = 2e-3
+    scene = load_scene("poiseuille", ["particles.dx=1e-4", "eos.c0=2.5e-2", f"physics.gravity=[{F}, 0.0]",
+                                      "time.end=3.0", "time.output_interval=3.0"])
+    sim = Simulation(scene, Comm())
+    start = fluid(sim, "x", "y", "m")
+    sim.run()
+    end = fluid(sim, "x", "y", "vx", "m")
+    assert np.array_equal(start["id"], end["id"]) and np.array_equal(start["m"], end["m"])
+    crossed = end["x"] < start["x"]
+    assert crossed.sum() >= 20, crossed.sum()
+    assert end["x"].min() >= 0.0 and end["x"].max() < L
+    u0 = F * L**2 / (8 * NU)
+    rows = np.round(end["y"] / 1e-4 - 0.5).astype(int)
+    for row in np.unique(rows):
+        assert np.ptp(end["vx"][rows == row]) < 1e-6 * u0
+    exact = poiseuille_transient(end["y"], sim.state.t, L, F, NU)
+    assert np.abs(end["vx"] - exact).max() < 0.03 * u0
+    assert sim.wall_reflections() == 0
