@@ -166,6 +166,18 @@ def test_restart_of_a_conduction_only_run(tmp_path):
     assert_same_final_state(full, part)
 
 
+def test_restart_of_a_periodic_flow_crossing_the_seam(tmp_path):
+    """The restored particles are wrapped and their images rebuilt exactly as in the running flow."""
+    scene = "poiseuille"
+    fast = ["particles.dx=1e-4", "eos.c0=2.5e-2", "physics.gravity=[2e-3, 0.0]", "time.end=3.0",
+            "time.output_interval=1.0"]
+    full, part = tmp_path / "full", tmp_path / "part"
+    run(scene, full, fast)
+    run(scene, part, fast + ["time.end=2.0"])
+    run(scene, part, fast, restart=True)
+    assert_same_final_state(full, part)
+
+
 def test_an_interrupted_step_is_skipped_by_reading_and_by_restart(box):
     base, scene = box
     out = stopped_copy(box, "interrupted")

@@ -25,7 +25,7 @@ EOS = {
 SLOPE_TOLERANCE = {"morris": 0.03, "tait": 0.03, "energy": 0.08}
 # Largest departure of any fluid particle's p (wall rows included) from that interior line,
 # in units of rho g dx: this is where the wall pressure (fluid p + rho g . r extrapolated)
-# shows. Measured 0.07 (Morris, Tait) and 0.50 (energy); with the sign of the wall's gravity
+# shows. Measured 0.07 (Morris, Tait) and 0.51 (energy); with the sign of the wall's gravity
 # term flipped they become 1.8 and 0.9.
 RESIDUAL_TOLERANCE = {"morris": 0.2, "tait": 0.2, "energy": 0.7}
 

@@ -7,15 +7,15 @@ no blow-up.
     Bound 0.2: the hot block (2x the pressure of the cold fluid at equal density) must
     expand to rho_hot/rho_cold = (40/80)^(1/7) = 0.906 to balance, a static |drho| of
     0.094 (hydrostatics add 1 %); the sudden start can overshoot that by up to 2x.
-  Tait EOS, c0 = 0.14 m/s (scenes/gamma7-tait.toml): max |rho/rho0 - 1| = 0.036,
-    max speed 7.6e-3 m/s (Mach 0.05).
+  Tait EOS, c0 = 0.14 m/s (scenes/gamma7-tait.toml): max |rho/rho0 - 1| = 0.040,
+    max speed 8.6e-3 m/s (Mach 0.06).
     Bound 0.1 (= the free-fall Mach number sqrt(g H)/c0): the hydrostatic change is only
     g H / c0^2 = 1 % top to bottom; the rest is noise from particle pairing (the top is in
     tension with p_background = 0, and the cubic kernel pairs particles, see below).
 Both bounds are far inside checks.density_band [0.5, 2], which would stop the run.
 Particle order is NOT regular in either run: with the cubic kernel at h/dx = 1.3 the
-minimum pair distance falls to 0.004 dx (energy) and 0.05 dx (Tait) — pairing, even where
-p > 0 everywhere (energy EOS). With kernel = "wendland" the energy run keeps >= 0.79 dx.
+minimum pair distance falls to 0.002 dx (energy) and 0.003 dx (Tait) — pairing, even where
+p > 0 everywhere (energy EOS). With kernel = "wendland" the energy run keeps >= 0.80 dx.
 """
 import numpy as np
 import pytest

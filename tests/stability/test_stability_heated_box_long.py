@@ -7,7 +7,7 @@ weakens the walls' push: at this coarse dx a particle used to leak through a wal
 steps (t ~ 614 s, past the scene's end); walls.reflect (on by default) now mirrors such a particle
 back, see test_stability_stratified_wall.py. The shipped scene is tested to its end time.
 
-Measured: max |rho/rho0 - 1| = 0.14 (rising slowly with the temperature spread, 0.05 at
+Measured: max |rho/rho0 - 1| = 0.16 (rising slowly with the temperature spread, 0.08 at
 100 s); T stays inside the wall range [40, 80]; no particle crosses a wall.
 Bound 0.25 for the density: the energy EOS with gamma = 4 makes 75 C fluid balance 44 C
 fluid at (44/75)^(1/4) = 0.875 of its density, |drho| ~ 0.07 about the mean, plus

@@ -5,18 +5,18 @@ and the plain scheme clumps (test_stability_tension.py). The [stabilisers] optio
 2000 steps (400 fluid particles, Wendland C2):
 
                                  min pair   pressure noise   max |rho/rho0-1|   rms speed at end
-  plain (summation)              0.014 dx   140 Pa           0.20               0.11 m/s
+  plain (summation)              0.066 dx   136 Pa           0.13               0.11 m/s
   shifting = 0.5                 0.89 dx    4.8 Pa           0.040              0.16 m/s
-  continuity, no diffusion       0.024 dx   267 Pa           0.27               0.25 m/s
-  continuity + delta_sph = 0.1   0.029 dx   4.9 Pa           0.085              0.015 m/s
+  continuity, no diffusion       0.0009 dx  288 Pa           0.27               0.24 m/s
+  continuity + delta_sph = 0.1   0.015 dx   4.5 Pa           0.074              0.015 m/s
 (pressure noise: rms of p about its best linear fit in y, the hydrostatic profile, at the end.)
 
 Shifting keeps the lattice regular, but it cures the symptom, not the cause: the pairs still
 attract under tension, and shifting moves them back without touching their velocities, so the
-tension keeps pumping kinetic energy in (max speed up to 0.9 m/s against 0.36 m/s plain).
+tension keeps pumping kinetic energy in (max speed up to 0.9 m/s against 0.45 m/s plain).
 delta-SPH does not stop the clumping (it smooths n; the attraction is in the pressure gradient),
 but it removes the pressure noise and the particle-scale velocity noise: 30x less pressure noise
-and 7x less motion than the plain scheme, 50x and 17x less than the continuity equation alone.
+and 7x less motion than the plain scheme, 60x and 16x less than the continuity equation alone.
 """
 import numpy as np
 import pytest
@@ -70,8 +70,8 @@ def test_shifting_keeps_the_lattice_regular(run_scene):
     m = completed(run, pipeline_with("density", shifting=True))
     assert run.run_log()["kernels"]["shifting"]["calls"] == STEPS
     assert m[:, 0].min() > 0.75, f"clumped: min pair distance {m[:, 0].min():.3f} dx"
-    assert m[:, 1].max() < 0.08          # measured 0.040 (plain: 0.20)
-    assert m[-1, 2] < 20.0               # measured 4.8 Pa (plain: 140 Pa)
+    assert m[:, 1].max() < 0.08          # measured 0.040 (plain: 0.13)
+    assert m[-1, 2] < 20.0               # measured 4.8 Pa (plain: 136 Pa)
 
 
 def test_delta_sph_removes_pressure_noise_but_not_the_clumping(run_scene):

@@ -6,7 +6,7 @@ particle slips between wall particles, where the uniform pressure no longer push
 With the wall pressure condition alone (walls.reflect = false) it leaves the box and the run
 stops with the blow-up message (measured: t = 104.7 s); with impermeable walls (the default)
 the run reaches 200 s with every particle inside, the mass exact and the density bounded
-(measured: rho/rho0 in [0.71, 1.55]; 13 714 reflections, the bottom rows keep pressing on the face).
+(measured: rho/rho0 in [0.66, 1.61]; 13 868 reflections, the bottom rows keep pressing on the face).
 """
 import numpy as np
 import pytest

@@ -3,8 +3,8 @@
 A full closed tank settles under gravity (Morris EOS, c0 = 2 m/s, g = 1 m/s^2): the top
 half expands into tension (static p_top = p_b - 100 Pa). Measured over 2000 steps
 (400 fluid particles, Wendland kernel):
-  p_background = 0:   pressure down to -300 Pa, the lattice clumps within ~370 steps,
-                      min pair distance 0.014 dx, |rho/rho0 - 1| up to 0.2, speeds ~0.5 m/s.
+  p_background = 0:   pressure down to -440 Pa, the lattice clumps within ~370 steps,
+                      min pair distance 0.066 dx, |rho/rho0 - 1| up to 0.13, speeds ~0.5 m/s.
   p_background = 300: pressure stays >= 108 Pa > 0, min pair distance >= 0.85 dx, speeds
                       ~0.06 m/s.
 The other cures (delta-SPH density diffusion, particle shifting) are not scene options
