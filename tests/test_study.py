@@ -208,6 +208,13 @@ def test_study_poiseuille_converges(tmp_path, capsys):
     errors = [r["err_max"] / u0 for r in rows]
     assert errors[0] > errors[1] > errors[2] > 0, errors
     assert errors[2] < 0.003, errors                   # 0.2 % of the peak speed at 40 across
-    assert observed_orders(rows)[("cubic", 0.25)] > 1.2
+    assert observed_orders(rows)[("cubic", 0.125)] > 1.2     # dt-safety: time.viscous, the limit that binds
     assert all(int(r["n_measured"]) == int(r["material_particles"]) for r in rows)   # every fluid particle
     assert "err max [m/s]" in out and "max |vx - vx_exact|" in out
+
+
+def test_dt_safety_sets_the_constant_of_the_binding_limit():
+    from psph.studies.study import safety_keys
+    assert safety_keys(load_scene("poiseuille")) == ("viscous",)           # a slow viscous flow
+    assert safety_keys(load_scene("demo")) == ("cfl", "force")
+    assert safety_keys(load_scene("solid-conduction")) == ("conduction",)

@@ -349,7 +349,7 @@ class Domain:
         if not self.periodic:
             return
         i0, i1 = self._layout
-        n_left, n_right = self.halo_sizes
+        n_right = self.halo_sizes[1]
         if self.rank == 0:
             P["x"][:i0] -= self.period
         if self.rank == self.size - 1:
