@@ -199,7 +199,7 @@ def test_study_poiseuille_converges(tmp_path, capsys):
     """Plane Poiseuille flow (periodic x, no-slip plates) converges to the series solution: at 10, 20
     and 40 particles across the gap the steady-state velocity error falls at about order 1.5 (measured
     1.9 %, 0.58 %, 0.20 % of u0). A viscous Laplacian left with its lattice error (1 % for the cubic
-    spline at h/dx = 1.3) stalls at ~0.9 % and fails the finest bound and the order."""
+    spline at h/dx = 1.3) grows to 0.87 % at 40 across and fails the finest bound and the order."""
     assert main(["study", "poiseuille", "--dx", "1e-4,5e-5,2.5e-5", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     rows = read_rows(tmp_path / "study.csv")
