@@ -8,7 +8,6 @@ from psph.particles import FLUID
 from psph.pipeline import Density, Neighbours
 from psph.scene import load_scene
 from psph.simulation import Simulation
-from psph.sph.kernels import SUPPORT
 from psph.sph.neighbours import Grid
 from psph.studies.references import poiseuille_transient
 
@@ -27,7 +26,7 @@ def test_periodic_grid_columns_divide_the_period():
     for period, support in ((1e-3, 1.3e-4), (1.0, 0.3), (0.7, 0.7 / 3)):
         g = Grid(0.0, -0.1, period, 1.1, support, periodic_x=True)
         assert g.ncx * g.cell == pytest.approx(period, rel=1e-14) and g.cell >= support
-        assert g.ncx == int(period // support) or g.ncx * support <= period
+        assert period / (g.ncx + 1) < support        # the most columns that stay >= the support
         assert g.x1 == period and g.period == period
 
 
