@@ -21,6 +21,7 @@ from psph.physics import boundaries, conduction, density, eos, integrate, moment
 from psph.sph.kernels import KERNELS, kernel_w, lattice_laplacian_ratio, normalisation
 from psph import timestep
 from psph.physics import buoyancy, relaxation
+from psph.scene.layout import NO_WALL_PARTICLES
 
 DERIVED = frozenset(ALL_FIELDS) - frozenset(PERSISTENT)
 
@@ -314,7 +315,7 @@ def wall_reflection_stage(scene, layout):
     if not walls.get("reflect", True):
         return None
     Lx, Ly = layout.extent
-    closed = {side: walls[side]["type"] not in ("open", "periodic") for side in ("left", "right", "bottom", "top")}
+    closed = {side: walls[side]["type"] not in NO_WALL_PARTICLES for side in ("left", "right", "bottom", "top")}
     faces = (0.0 if closed["left"] else -math.inf, Lx if closed["right"] else math.inf,
              0.0 if closed["bottom"] else -math.inf, Ly if closed["top"] else math.inf)
     bodies = [(b["center"][0], b["center"][1], b["radius"]) for b in scene.get("bodies", [])]

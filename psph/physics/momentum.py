@@ -6,8 +6,9 @@ with mu_ij = 2 mu_i mu_j / (mu_i + mu_j) (Morris-type laminar viscosity) and
 grad_i W_ij = r_ij F_ij. The viscous sum is the Brookshaw Laplacian of the velocity without eta, so
 it carries the same lattice error as conduction (1.06 % too strong for the cubic spline at h/dx =
 1.3, whatever dx): it is divided by lattice_laplacian_ratio(kernel, h/dx, 0) (`viscous_scale`), or
-a Poiseuille flow would not converge as dx shrinks at fixed h/dx. Boundary neighbours contribute their extrapolated pressure and
-their no-slip velocity (wall_vx, wall_vy) instead of their own (zero) velocity.
+a Poiseuille flow would not converge as dx shrinks at fixed h/dx. Boundary neighbours contribute
+their extrapolated pressure and their no-slip velocity (wall_vx, wall_vy) instead of their own
+(zero) velocity.
 The neighbour loop that applies this pair term lives in psph.physics.rates.
 """
 from numba import njit

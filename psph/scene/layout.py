@@ -3,7 +3,8 @@
 Particles lie on a square lattice of spacing dx with the material region [0, nx dx] x [0, ny dx]
 (nx = round(Lx/dx)); walls are `layers` rows of the same lattice outside each closed side,
 the vertical walls owning the corners. With periodic left and right sides (walls.left.type =
-walls.right.type = "periodic") x has the period nx dx and there are no side walls. Ids are 0..N-1: material, then walls, then bodies.
+walls.right.type = "periodic") x has the period nx dx and there are no side walls. Ids are 0..N-1:
+material, then walls, then bodies.
 
 Every rank builds the same layout (it is cheap and deterministic), but only the particles it
 selects are built in full: the positions of all particles decide the strips (`select`), the
@@ -97,6 +98,10 @@ class Layout(Geometry):
         self.initial = None
 
 
+# wall types that put no particles on their side
+NO_WALL_PARTICLES = ("open", "periodic")
+
+
 def periodic_x(scene) -> bool:
     """Are the left and right sides periodic (the schema allows both or neither)?"""
     return scene["walls"]["left"]["type"] == "periodic"
@@ -187,7 +192,7 @@ def _groups(scene, geo) -> list:
     }
     for side, (i0, i1, j0, j1) in sides.items():
         spec = walls[side]
-        if spec["type"] in ("open", "periodic"):
+        if spec["type"] in NO_WALL_PARTICLES:
             continue
         wx, wy = _lattice(i0, i1, j0, j1, dx)
         if side in ("left", "right"):

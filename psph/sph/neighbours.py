@@ -27,10 +27,13 @@ class Grid:
             while ncx > 1 and (x1 - x0) / ncx < cell:
                 ncx -= 1
             cell = (x1 - x0) / ncx
+        else:
+            ncx = max(1, int(np.ceil((x1 - x0) / cell)))
+            x1 = x0 + ncx * cell
         self.x0, self.y0, self.cell = float(x0), float(y0), float(cell)
-        self.ncx = max(1, int(np.ceil((x1 - x0) / cell))) if not self.periodic_x else ncx
+        self.ncx = ncx
         self.ncy = max(1, int(np.ceil((y1 - y0) / cell)))
-        self.x1 = float(x1) if self.periodic_x else self.x0 + self.ncx * cell
+        self.x1 = float(x1)
         self.y1 = self.y0 + self.ncy * cell
         self.period = self.x1 - self.x0 if self.periodic_x else 0.0
 

@@ -182,17 +182,24 @@ def _material_particles(layout):
     return P["kind"] == 0
 
 
-def _uniform_material(scene, layout):
-    """(alpha, True) if every material particle has the same rho0, cp, kappa; else (nan, False)."""
+def _uniform_properties(layout, keys):
+    """{key: value} if every material particle has the same value of each property in keys, else None."""
     P = layout.initial
     mat = _material_particles(layout)
     if not np.any(mat):
-        return math.nan, False
-    values = {k: P[k][mat] for k in ("rho0", "cp", "kappa")}
+        return None
+    values = {k: P[k][mat] for k in keys}
     if any(np.ptp(v) != 0.0 for v in values.values()):
+        return None
+    return {k: float(v[0]) for k, v in values.items()}
+
+
+def _uniform_material(scene, layout):
+    """(alpha, True) if every material particle has the same rho0, cp, kappa; else (nan, False)."""
+    props = _uniform_properties(layout, ("rho0", "cp", "kappa"))
+    if props is None:
         return math.nan, False
-    kappa, rho0, cp = values["kappa"][0], values["rho0"][0], values["cp"][0]
-    return kappa / (rho0 * cp), kappa > 0
+    return props["kappa"] / (props["rho0"] * props["cp"]), props["kappa"] > 0
 
 
 def _conduction_only(scene):
@@ -280,12 +287,10 @@ def _detect_poiseuille(scene, layout):
         return None
     if scene["eos"]["law"] in ("energy", "expansion") and ph["conduction"] and layout.T_range[0] != layout.T_range[1]:
         return None     # a temperature-dependent pressure would drive a second flow
-    P = layout.initial
-    mat = _material_particles(layout)
-    mu, rho0 = P["mu"][mat], P["rho0"][mat]
-    if not np.any(mat) or np.ptp(mu) != 0.0 or np.ptp(rho0) != 0.0 or mu[0] <= 0:
+    props = _uniform_properties(layout, ("mu", "rho0"))
+    if props is None or props["mu"] <= 0:
         return None
-    nu, height = float(mu[0] / rho0[0]), float(layout.extent[1])
+    nu, height = props["mu"] / props["rho0"], float(layout.extent[1])
 
     def exact(x, y, t):
         return poiseuille_transient(y, t, height, F, nu)

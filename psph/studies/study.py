@@ -43,12 +43,15 @@ COLUMNS = ("run", "dx", "h", "kernel", "dt_safety", "end_time", "particles", "ma
            "steps", "dt_last", "wall_s", "particle_steps_per_s", "reference", "err_max", "err_l2",
            "err_centre_line", "n_measured", "status", "pareto") + CAVITY_COLUMNS
 ERROR_MEASURES = ("err_max", "err_l2", "err_centre_line")
+CAVITY_LABELS = {"err_max": "|Nu / Nu_ref - 1|", "err_l2": "max |u_max / ref - 1|, |v_max / ref - 1|",
+                 "err_centre_line": "-"}
+
+
 def measure_labels(quantity="T"):
     return {"err_max": f"max |{quantity} - {quantity}_exact|", "err_l2": "RMS (L2) error",
             "err_centre_line": "centre-line max error"}
 
-CAVITY_LABELS = {"err_max": "|Nu / Nu_ref - 1|", "err_l2": "max |u_max / ref - 1|, |v_max / ref - 1|",
-                 "err_centre_line": "-"}
+
 UNSTABLE_MARGIN = 0.01   # T leaving the initial range by this fraction of it breaks the maximum principle
 PARETO_TIE = 0.01        # errors within 1 % count as equal when deciding which runs dominate
 
