@@ -1,0 +1,112 @@
+"""Short-run checksums of every built-in and test scene: the bitwise regression reference.
+
+A change that is not meant to change physics must leave every snapshot bitwise as it was. Each case
+runs a few steps (and a short settling where the scene settles), writes its snapshots, and the
+checksum is a SHA-256 over every dataset of every ``Step#K`` group (name, dtype, bytes; the writer
+sorts by id, so the digest does not depend on the number of ranks) and the groups' time and step.
+
+    python -m tests.regression.checksums --update     # rewrite checksums.json (a physics change)
+"""
+import hashlib
+import json
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+REFERENCE = Path(__file__).with_name("checksums.json")
+STEPS = "time.max_steps=25"
+SETTLE = ("initial.settle_time=0.4", "initial.settle_tau=0.02")
+
+_B = ROOT / "psph" / "scene" / "builtin"
+_T = ROOT / "tests" / "scenes"
+_S = ROOT / "tests" / "stability" / "scenes"
+
+# (case id, scene file, overrides): every shipped and test scene, plus the options that only
+# some scenes switch on (stabilisers, the other buoyancy variant, motion off in a flow scene)
+CASES = [
+    ("builtin/cavity", _B / "cavity.toml", ()),
+    ("builtin/cavity-boussinesq", _B / "cavity.toml", ("flow.buoyancy=boussinesq",)),
+    ("builtin/demo", _B / "demo.toml", ()),
+    ("builtin/heated-box", _B / "heated-box.toml", SETTLE),
+    ("builtin/pipe", _B / "pipe.toml", SETTLE),
+    ("builtin/poiseuille", _B / "poiseuille.toml", ()),
+    ("builtin/rayleigh-benard", _B / "rayleigh-benard.toml", ()),
+    ("builtin/solid-conduction", _B / "solid-conduction.toml", ()),
+    ("test/buoyant-blob", _T / "buoyant-blob.toml", ()),
+    ("test/conduction-halfplanes", _T / "conduction-halfplanes.toml", ()),
+    ("test/conduction-plate", _T / "conduction-plate.toml", ()),
+    ("test/hydrostatic-tank", _T / "hydrostatic-tank.toml", ()),
+    ("test/insulated-box", _T / "insulated-box.toml", ()),
+    ("test/pipe-small", _T / "pipe-small.toml", ()),
+    ("test/slosh-small", _T / "slosh-small.toml", ()),
+    ("stability/conduction-dt", _S / "conduction-dt.toml", ()),
+    ("stability/conductivity-jump", _S / "conductivity-jump.toml", ()),
+    ("stability/gamma7-energy", _S / "gamma7-energy.toml", ()),
+    ("stability/gamma7-tait", _S / "gamma7-tait.toml", ()),
+    ("stability/tension-tank", _S / "tension-tank.toml", ()),
+    ("option/shifting", _S / "tension-tank.toml", ("stabilisers.shifting=0.5",)),
+    ("option/delta-sph", _S / "tension-tank.toml", ("particles.density=continuity", "stabilisers.delta_sph=0.1")),
+    ("option/hydrostatic-reference", _B / "demo.toml", ("physics.hydrostatic_reference=true",)),
+    ("option/motion-off", _B / "demo.toml", ("physics.motion=false",)),
+]
+
+
+def overrides(case):
+    _, _, extra = case
+    return [STEPS, *extra]
+
+
+def digest(snapshots_h5) -> str:
+    """SHA-256 over every dataset of every Step#K group of an H5Part file, in step order."""
+    h = hashlib.sha256()
+    with h5py.File(snapshots_h5, "r") as f:
+        steps = sorted((k for k in f if k.startswith("Step#")), key=lambda k: int(k[5:]))
+        for name in steps:
+            g = f[name]
+            h.update(name.encode())
+            h.update(np.float64(g.attrs["time"]).tobytes())
+            h.update(np.int64(g.attrs["step"]).tobytes())
+            for ds in sorted(g):
+                a = np.ascontiguousarray(g[ds][...])
+                h.update(f"{ds}:{a.dtype.str}:{a.shape}".encode())
+                h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def run_case(case, comm, out_dir):
+    """Run one case into out_dir (all ranks of comm); return its checksum (on every rank)."""
+    from psph.scene import load_scene
+    from psph.simulation import Simulation
+
+    _, path, _ = case
+    sim = Simulation(load_scene(str(path), overrides(case)), comm, out_dir=str(out_dir))
+    sim.run()
+    comm.barrier()
+    return digest(Path(out_dir) / "snapshots.h5")
+
+
+def reference() -> dict:
+    return json.loads(REFERENCE.read_text())
+
+
+def update():
+    import tempfile
+
+    from psph.parallel import Comm
+
+    result = {}
+    for case in CASES:
+        with tempfile.TemporaryDirectory() as d:
+            result[case[0]] = run_case(case, Comm(), d)
+            print(f"{case[0]}: {result[case[0]]}")
+    REFERENCE.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
+    print(f"wrote {REFERENCE}")
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] != ["--update"]:
+        sys.exit(__doc__)
+    update()
