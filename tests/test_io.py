@@ -191,11 +191,19 @@ def test_xdmf_references_existing_datasets(tmp_path):
             topology = grid.find("Topology")
             assert topology.get("TopologyType") == "Polyvertex"
             assert int(topology.get("NumberOfElements")) == n
-            assert grid.find("Geometry").get("GeometryType") == "X_Y"
-            items = grid.findall(".//DataItem")
+            # one N x 2 array (the form every ParaView reader opens): a virtual dataset in the
+            # side file whose columns are the step's own x and y
+            assert grid.find("Geometry").get("GeometryType") == "XY"
+            (xy,) = grid.find("Geometry").findall("DataItem")
+            points_file, points_dataset = xy.text.strip().split(":", 1)
+            assert points_file == "snapshots.xdmf.h5" and xy.get("Dimensions") == f"{n} 2"
+            with h5py.File(tmp_path / points_file, "r") as points:
+                assert points[points_dataset].is_virtual
+                np.testing.assert_array_equal(points[points_dataset][()],
+                                              np.c_[f[f"{grid.get('Name')}/x"][()], f[f"{grid.get('Name')}/y"][()]])
             names = {a.get("Name") for a in grid.findall("Attribute")}
             assert names == set(f[grid.get("Name")]) - {"x", "y"}
-            for item in items:
+            for item in grid.findall("Attribute/DataItem"):
                 filename, dataset = item.text.strip().split(":", 1)
                 assert filename == "snapshots.h5"  # relative to the XDMF file
                 assert item.get("Format") == "HDF"

@@ -307,7 +307,8 @@ def test_every_run_writes_an_xdmf_index_of_its_snapshots(box):
             for item in items:
                 file_name, _, dataset = item.text.strip().partition(":")
                 assert (out / file_name).is_file()
-                assert dataset in f, dataset
-                assert item.get("Dimensions") == " ".join(map(str, f[dataset].shape))
+                with h5py.File(out / file_name, "r") as g:
+                    assert dataset in g, dataset
+                    assert item.get("Dimensions") == " ".join(map(str, g[dataset].shape))
             n = int(grid.find("Topology").get("NumberOfElements"))
             assert n == f[f"Step#{index}/x"].shape[0]

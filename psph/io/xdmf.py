@@ -1,10 +1,15 @@
 """XDMF 3 index of a snapshots.h5 file so ParaView/VisIt open it as a time series of points.
 
 Each complete ``Step#K`` becomes one Uniform grid of a Temporal collection: Polyvertex
-topology (one vertex per particle, implicit connectivity), ``X_Y`` geometry built from the
-separate ``x`` and ``y`` datasets (z = 0), and every other dataset as a node-centred scalar
-attribute.  The XML holds no data, only HDF references ``snapshots.h5:/Step#K/field``
-relative to the XDMF file, so the pair can be moved together.
+topology (one vertex per particle, implicit connectivity), ``XY`` geometry (z = 0), and every
+other dataset as a node-centred scalar attribute.  The XML holds no data, only HDF references
+``snapshots.h5:/Step#K/field`` relative to the XDMF file.
+
+The geometry is one N x 2 array, the only 2-D form every ParaView reader accepts: the XDMF 3
+readers (``Xdmf3ReaderS``/``T``) crash on ``X_Y`` geometry and ignore ``JOIN`` functions. The
+H5Part file keeps separate ``x`` and ``y``, so a small side file ``snapshots.xdmf.h5`` holds one
+HDF5 *virtual* dataset per step, ``/Step#K/xy``, whose columns map onto ``snapshots.h5``'s
+``x`` and ``y`` (no data copied; the source path is relative, so the three files move together).
 """
 
 from __future__ import annotations
@@ -12,6 +17,7 @@ from __future__ import annotations
 import os
 import xml.etree.ElementTree as ET
 
+import h5py
 import numpy as np
 
 from psph.io.snapshots import _open_for_reading, _steps_in, step_name
@@ -37,21 +43,49 @@ def _data_item(h5name: str, group: str, field: str, dset) -> ET.Element:
     return item
 
 
-def write_xdmf(h5path, xdmf_path) -> str:
-    """Write ``xdmf_path`` describing the complete steps of ``h5path``; returns xdmf_path.
+def points_path(xdmf_path) -> str:
+    """The side file of virtual ``xy`` datasets next to an XDMF index."""
+    return os.fspath(xdmf_path) + ".h5"
 
-    Written to a temporary file and renamed, so a viewer never sees a half-written index.
+
+def _relative(path, start_file) -> str:
+    """``path`` relative to the directory of ``start_file``, with forward slashes."""
+    rel = os.path.relpath(os.path.abspath(path), os.path.dirname(os.path.abspath(start_file)))
+    return rel.replace(os.sep, "/")
+
+
+def _write_points(h5file, steps, h5path, points_file):
+    """One virtual dataset ``/Step#K/xy`` (N x 2) per step, columns from ``h5path``'s x and y."""
+    source = _relative(h5path, points_file)
+    temporary = points_file + ".tmp"
+    with h5py.File(temporary, "w") as out:
+        for group_name in steps:
+            x, y = h5file[group_name]["x"], h5file[group_name]["y"]
+            layout = h5py.VirtualLayout(shape=(x.shape[0], 2), dtype=x.dtype)
+            layout[:, 0] = h5py.VirtualSource(source, f"/{group_name}/x", shape=x.shape, dtype=x.dtype)
+            layout[:, 1] = h5py.VirtualSource(source, f"/{group_name}/y", shape=y.shape, dtype=y.dtype)
+            out.create_virtual_dataset(f"{group_name}/xy", layout)
+    os.replace(temporary, points_file)
+
+
+def write_xdmf(h5path, xdmf_path) -> str:
+    """Write ``xdmf_path`` (and its side file of positions) describing the complete steps of
+    ``h5path``; returns xdmf_path.
+
+    Both are written to temporary files and renamed, so a viewer never sees a half-written index.
     """
     h5path = os.fspath(h5path)
     xdmf_path = os.fspath(xdmf_path)
-    h5name = os.path.relpath(os.path.abspath(h5path), os.path.dirname(os.path.abspath(xdmf_path)))
-    h5name = h5name.replace(os.sep, "/")
+    h5name = _relative(h5path, xdmf_path)
+    points_file = points_path(xdmf_path)
+    points_name = _relative(points_file, xdmf_path)
 
     root = ET.Element("Xdmf", Version="3.0")
     domain = ET.SubElement(root, "Domain")
     series = ET.SubElement(
         domain, "Grid", Name="particles", GridType="Collection", CollectionType="Temporal"
     )
+    written = []
     with _open_for_reading(h5path) as f:
         for index, time, _step, complete in _steps_in(f):
             if not complete:
@@ -68,9 +102,12 @@ def write_xdmf(h5path, xdmf_path) -> str:
                 NumberOfElements=str(n_particles),
                 NodesPerElement="1",
             )
-            geometry = ET.SubElement(grid, "Geometry", GeometryType="X_Y")
-            for axis in ("x", "y"):
-                geometry.append(_data_item(h5name, group_name, axis, group[axis]))
+            geometry = ET.SubElement(grid, "Geometry", GeometryType="XY")
+            xy = _data_item(h5name, group_name, "x", group["x"])
+            xy.set("Dimensions", f"{n_particles} 2")
+            xy.text = f"{points_name}:/{group_name}/xy"
+            geometry.append(xy)
+            written.append(group_name)
             for field in sorted(group):
                 if field in ("x", "y"):
                     continue
@@ -78,6 +115,7 @@ def write_xdmf(h5path, xdmf_path) -> str:
                     grid, "Attribute", Name=field, AttributeType="Scalar", Center="Node"
                 )
                 attribute.append(_data_item(h5name, group_name, field, group[field]))
+        _write_points(f, written, h5path, points_file)
 
     ET.indent(root, space="  ")
     text = '<?xml version="1.0" ?>\n' + ET.tostring(root, encoding="unicode") + "\n"
