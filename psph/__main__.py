@@ -1,3 +1,3 @@
 from psph.cli import main
 
-raise SystemExit(main())
+raise SystemExit(main(prog="python -m psph"))

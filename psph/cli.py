@@ -18,10 +18,11 @@ def _add_scene_args(p):
                    help="override a scene value, e.g. --set eos.gamma=4 (repeatable)")
 
 
-def parser():
-    ap = argparse.ArgumentParser(prog="python -m psph", description="psph: parallel SPH for heat-driven flow")
+def parser(prog="psph"):
+    """prog: the name the user typed, "psph" (console script) or "python -m psph" (psph/__main__.py)."""
+    ap = argparse.ArgumentParser(prog=prog, description="psph: parallel SPH for heat-driven flow")
     sub = ap.add_subparsers(dest="command")
-    p = sub.add_parser("case", help="run a scene (the default command: `python -m psph CASE`)")
+    p = sub.add_parser("case", help=f"run a scene (the default command: `{prog} CASE`)")
     _add_scene_args(p)
     p.add_argument("--out", help="output directory (default out/<scene name>)")
     p.add_argument("--end-time", type=float, help="simulated end time in s (overrides time.end)")
@@ -118,13 +119,13 @@ def parser():
     return ap
 
 
-def main(argv=None):
+def main(argv=None, prog="psph"):
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] not in COMMANDS and not argv[0].startswith("-"):
         argv = ["case"] + argv
-    args = parser().parse_args(argv)
+    args = parser(prog).parse_args(argv)
     if args.command is None:
-        parser().print_help()
+        parser(prog).print_help()
         return EXIT_INPUT
     comm = None
     try:

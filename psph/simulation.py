@@ -19,6 +19,7 @@ from psph.physics.integrate import CAUSES
 from psph.pipeline import State, build_pipeline, build_settle_pipeline, scene_physics
 from psph.scene.layout import build_layout, geometry
 from psph.scene.tomlio import dumps as scene_to_toml
+from psph.versions import software_versions
 from psph.sph.kernels import KERNELS, SUPPORT, normalisation
 from psph.sph.neighbours import Grid, count_pairs
 from psph import timestep
@@ -145,7 +146,7 @@ class Simulation:
             comm.barrier()
             resume = self.restart.index if self.restart is not None else None
             writer = restarts.SafeSnapshotWriter(os.path.join(out, "snapshots.h5"), comm, scene_to_toml(scene),
-                                                 psph.__version__, resume_after=resume)
+                                                 psph.__version__, resume_after=resume, versions=software_versions())
             if comm.rank == 0:
                 csv_path = os.path.join(out, "diagnostics.csv")
                 diag = DiagnosticsCSV(csv_path) if resume is None else restarts.reopen_diagnostics(csv_path, resume + 1)
@@ -244,7 +245,7 @@ class Simulation:
                    kernels=timers, rebalances=self.domain.rebalances, per_rank=per_rank,
                    bytes_exchanged_per_step=sum(r["bytes_sent"] for r in per_rank) / steps if per_rank else 0,
                    wall_reflections=sum(r["wall_reflections"] for r in per_rank) if per_rank else 0,
-                   psph_version=psph.__version__)
+                   psph_version=psph.__version__, versions=software_versions())
         if self.settle_log is not None:
             log["settle"] = self.settle_log
         if self.restart is not None:

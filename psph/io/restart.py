@@ -240,10 +240,10 @@ class SafeSnapshotWriter(SnapshotWriter):
     also continue an existing file: ``resume_after=K`` keeps Step#0..K (drops later groups)
     and appends from Step#K+1 on, updating the root attributes."""
 
-    def __init__(self, path, comm=None, scene_toml="", version="", mode="auto", resume_after=None):
+    def __init__(self, path, comm=None, scene_toml="", version="", mode="auto", resume_after=None, versions=None):
         self.resume_after = resume_after
         self._step_attrs = {}
-        super().__init__(path, comm, scene_toml, version, mode)
+        super().__init__(path, comm, scene_toml, version, mode, versions)
         if self.mode == "mpio" and resume_after is not None:
             with self._open_mpio("a") as f:   # collective: every rank drops the same groups
                 self._prepare_resume(f)

@@ -1,6 +1,8 @@
 """Particle snapshots in one H5Part-style HDF5 file (output contract in the README).
 
-Layout: root attrs ``scene`` (resolved scene TOML), ``psph_version``, ``ranks``, ``writer``;
+Layout: root attrs ``scene`` (resolved scene TOML), ``psph_version``, ``ranks``, ``writer``, and the
+versions of the software stack (``python_version``, ``numpy_version``, ``numba_version``,
+``mpi4py_version``, ``mpi_version``, ``h5py_version``, ``hdf5_version``) when the writer is given them;
 one group ``Step#K`` per output with one 1-D dataset per field, global length, sorted by
 ``id``; group attrs ``time``, ``step`` and ``complete = 1``.  ``complete`` is written after
 the data has been flushed, so a step cut short by a crash is recognisable and skipped.
@@ -154,7 +156,8 @@ class SnapshotWriter:
     ``writer``.  The file is created (truncated) here, collectively.
     """
 
-    def __init__(self, path, comm=None, scene_toml: str = "", version: str = "", mode: str = "auto"):
+    def __init__(self, path, comm=None, scene_toml: str = "", version: str = "", mode: str = "auto",
+                 versions=None):
         self.path = os.fspath(path)
         self.comm = comm if comm is not None else SerialComm()
         mpi_h5py = _h5py_has_mpi()
@@ -170,6 +173,8 @@ class SnapshotWriter:
             "psph_version": str(version),
             "ranks": int(self.comm.size),
             "writer": mode,
+            # the software stack (psph.versions.software_versions): python_version, numpy_version, ...
+            **{f"{name}_version": str(value) for name, value in (versions or {}).items()},
         }
         if mode == "mpio":
             with self._open_mpio("w") as f:

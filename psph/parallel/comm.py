@@ -10,6 +10,13 @@ import numpy as np
 from mpi4py import MPI
 
 
+def mpi_versions() -> dict:
+    """mpi4py's version and the MPI library's own (the first line of MPI_Get_library_version)."""
+    import mpi4py
+    first = MPI.Get_library_version().strip().splitlines()[0]
+    return {"mpi4py": mpi4py.__version__, "mpi": " ".join(first.split())}
+
+
 class Comm:
     def __init__(self, mpi_comm=None):
         self.mpi = mpi_comm if mpi_comm is not None else MPI.COMM_WORLD
