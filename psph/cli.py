@@ -47,6 +47,8 @@ def parser(prog="psph"):
     p.add_argument("--repeat", type=int, default=3, help="timed blocks of STEPS steps; the fastest counts")
     p.add_argument("--json", help="write the results as JSON here")
     p.add_argument("--np", type=int, default=2, help="also run on this many ranks (1: one rank only)")
+    p.add_argument("--peer", choices=["pysph"], help="also measure this code in the same run (its own example at the "
+                   "same size, one core) and print the two side by side")
     p = sub.add_parser("study", help="convergence/cost study of a scene over dx x kernel x dt-safety")
     _add_scene_args(p)
     p.add_argument("--dx", help="particle spacings, comma-separated (default: the scene's)")

@@ -1,5 +1,7 @@
 """Smoke tests of `python -m psph bench` (never of its speed: the machine may be shared)."""
+import importlib.util
 import json
+import re
 import subprocess
 import sys
 
@@ -20,7 +22,7 @@ def test_measure_reports_throughput_pairs_memory_and_stages():
     assert {"neighbours", "density", "momentum+conduction"} <= set(r["kernels_ms"])
 
 
-def test_sizes_steps_table_and_targets():
+def test_sizes_steps_and_table():
     assert bench.parse_sizes("10000,40000") == [10000, 40000]
     with pytest.raises(PsphError, match="--particles"):
         bench.parse_sizes("10k")
@@ -30,8 +32,6 @@ def test_sizes_steps_table_and_targets():
     runs = [bench.measure(n, 2, Comm.local()) for n in (400, 1600)]
     table = bench.scaling_table(runs, None)
     assert "ns/particle-step" in table and "spread" in table
-    checks = bench.targets(runs, None, dict(first_step_seconds=1.0))
-    assert any("O(N)" in c for c in checks) and any("cached start" in c for c in checks)
 
 
 def test_bench_command_with_two_sizes_writes_json(tmp_path):
@@ -40,7 +40,43 @@ def test_bench_command_with_two_sizes_writes_json(tmp_path):
                            "--repeat", "1", "--np", "1", "--json", str(out)], capture_output=True, text=True,
                           timeout=600)
     assert proc.returncode == 0, proc.stderr
-    assert "O(N) scaling" in proc.stdout and "issue 6 targets" in proc.stdout
+    assert "O(N) scaling" in proc.stdout
+    # the product's own figures only: no targets, no ratio to another code's stored figure
+    for word in ("target", "issue", "PySPH", "MISS", "met "):
+        assert word not in proc.stdout, word
     result = json.loads(out.read_text())
     assert [r["fluid_particles"] for r in result["runs"]] == [400, 900]
     assert result["startup"]["first_step_seconds"] > 0 and result["baseline"]["speedup"] > 1
+
+
+def bench_command(*extra, timeout=1800):
+    return subprocess.run([sys.executable, "-m", "psph", "bench", "--particles", "400", "--steps", "2",
+                           "--repeat", "1", "--np", "1", *extra], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("pysph") is not None, reason="PySPH is installed here")
+def test_peer_pysph_not_installed_says_how_to_install_and_prints_no_ratio():
+    proc = bench_command("--peer", "pysph")
+    assert proc.returncode == 0, proc.stderr
+    peer_lines = [line for line in proc.stdout.splitlines() if line.startswith("peer:")]
+    assert len(peer_lines) == 1, proc.stdout
+    assert "PySPH is not installed" in peer_lines[0] and "pip install pysph" in peer_lines[0]
+    assert "psph / PySPH" not in proc.stdout and not re.search(r"\d\.\dx", proc.stdout)
+
+
+def test_peer_unknown_code_is_one_clear_error():
+    proc = bench_command("--peer", "dualsphysics")
+    assert proc.returncode == 2 and "--peer" in proc.stderr and "Traceback" not in proc.stderr
+
+
+@pytest.mark.skipif(importlib.util.find_spec("pysph") is None, reason="PySPH is not installed here")
+def test_peer_pysph_measured_in_the_same_run_side_by_side(tmp_path):
+    out = tmp_path / "bench.json"
+    proc = bench_command("--peer", "pysph", "--json", str(out), timeout=3600)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(out.read_text())["peer"]
+    assert result["installed"] and "error" not in result, result
+    assert result["fluid_particles"] == 400 and result["particles"] > 400 and result["particle_steps_per_second"] > 0
+    mine = json.loads(out.read_text())["runs"][0]
+    ratio = mine["particle_steps_per_second"] / result["particle_steps_per_second"]
+    assert f"psph / PySPH, particle-steps per second on one core, measured now: {ratio:.1f}x" in proc.stdout

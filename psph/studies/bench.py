@@ -21,6 +21,8 @@ Counting, so figures compare with other codes:
                        (interpreter, NumPy, Numba, MPI and the loaded kernels).
 A baseline times the density pass written as plain all-pairs NumPy on a small box against
 psph's cell-list kernel, and a probe times a fresh process from start to its first step.
+`--peer pysph` also measures PySPH in the same run (psph.studies.peer) and prints the two side by
+side; no figure of another code is ever stored here.
 """
 import gc
 import json
@@ -37,18 +39,14 @@ import numpy as np
 from psph.errors import BlowUp, PsphError
 from psph.physics import density
 from psph.scene import load_scene
+from psph.studies import peer
 
 SCENE = "heated-box"
 WARMUP_STEPS = 5
 BASELINE_PARTICLES = 2000
 SCALING_SIZES = (10000, 40000, 160000, 640000)
 CHILD_ENV = "PSPH_BENCH_CHILD"   # set in the re-launched mpiexec job: bench only, no re-launch
-# Published figures the issue compares with (PySPH, one core, 2D, similar neighbour counts).
-PYSPH_PARTICLE_STEPS = 4.7e5
-PYSPH_PAIRS_PER_CORE = 2.6e7
-# Issue 6 targets
-TARGETS = dict(particle_steps_40k=2e6, o_n_spread=1.3, efficiency_160k=0.85, vs_pysph_steps=3.0,
-               vs_pysph_pairs=1.5, bytes_per_particle=1024.0, first_step_seconds=3.0)
+PEERS = ("pysph",)
 
 
 def bench_scene(n_fluid: int) -> dict:
@@ -388,56 +386,6 @@ def scaling_table(single, multi):
     return "\n".join(lines)
 
 
-def targets(single, multi, start) -> list:
-    """Issue 6 targets that this bench's sizes allow to judge: (text, met or None)."""
-    out = []
-
-    def at(runs, n):
-        return next((r for r in runs or [] if r["fluid_particles"] == int(round(math.sqrt(n))) ** 2), None)
-
-    def say(text, ok):
-        out.append(f"{'met ' if ok else 'MISS'}  {text}")
-
-    r40 = at(single, 40000)
-    if r40:
-        say(f"1 rank, 40 000 fluid: {r40['particle_steps_per_second']:.3g} particle-steps/s "
-            f"(fluid only {r40['fluid_particle_steps_per_second']:.3g}) >= 2e6",
-            r40["particle_steps_per_second"] >= TARGETS["particle_steps_40k"])
-        say(f"vs PySPH: {r40['particle_steps_per_second'] / PYSPH_PARTICLE_STEPS:.1f}x its 4.7e5 particle-steps/s "
-            f"(>= 3x)", r40["particle_steps_per_second"] >= TARGETS["vs_pysph_steps"] * PYSPH_PARTICLE_STEPS)
-        say(f"vs PySPH: {r40['pairs_per_second_per_core'] / PYSPH_PAIRS_PER_CORE:.2f}x its 2.6e7 pair "
-            f"interactions/s per core (ordered pairs; >= 1.5x)",
-            r40["pairs_per_second_per_core"] >= TARGETS["vs_pysph_pairs"] * PYSPH_PAIRS_PER_CORE)
-    if single and len(single) > 1:
-        per = [r["seconds_per_particle_step"] for r in single]
-        say(f"O(N): cost per particle-step spread {max(per) / min(per):.2f} over {len(single)} sizes (<= 1.3)",
-            max(per) / min(per) <= TARGETS["o_n_spread"])
-    for n, rule in ((160000, "efficiency"), (10000, "faster")):
-        one, two = at(single, n), at(multi, n)
-        if one and two:
-            eff = one["seconds"] / (two["ranks"] * two["seconds"])
-            if rule == "efficiency":
-                say(f"{two['ranks']} ranks at 160 000: strong-scaling efficiency {eff:.2f} (>= 0.85)",
-                    eff >= TARGETS["efficiency_160k"])
-            else:
-                say(f"{two['ranks']} ranks at 10 000: {two['step_ms']:.2f} ms/step vs 1 rank {one['step_ms']:.2f} "
-                    f"(faster)", two["step_ms"] < one["step_ms"])
-    r640 = at(single, 640000)
-    if r640:
-        say(f"memory at 640 000, 1 rank: {r640['bytes_per_particle']:.0f} B/particle total, "
-            f"{r640['increment_bytes_per_particle']:.0f} B/particle over the interpreter+Numba baseline (<= 1 KB)",
-            r640["bytes_per_particle"] <= TARGETS["bytes_per_particle"])
-    m640 = at(multi, 640000)
-    if m640:
-        say(f"memory at 640 000, {m640['ranks']} ranks: {m640['bytes_per_particle']:.0f} B/owned particle total, "
-            f"{m640['increment_bytes_per_particle']:.0f} increment (<= 1 KB)",
-            m640["bytes_per_particle"] <= TARGETS["bytes_per_particle"])
-    if start and "first_step_seconds" in start:
-        say(f"cached start: {start['first_step_seconds']:.2f} s from process start to the first step (< 3 s)",
-            start["first_step_seconds"] < TARGETS["first_step_seconds"])
-    return out
-
-
 def parse_sizes(text) -> list:
     try:
         sizes = [int(v) for v in str(text).split(",") if v.strip()]
@@ -465,6 +413,9 @@ def run_bench(args, comm) -> int:
         raise PsphError(f"--steps: must be >= 1 (got {steps})")
     if repeat < 1:
         raise PsphError(f"--repeat: must be >= 1 (got {repeat})")
+    peer_name = getattr(args, "peer", None)
+    if peer_name is not None and peer_name not in PEERS:
+        raise PsphError(f"--peer: unknown code {peer_name!r} (known: {', '.join(PEERS)})")
     child = os.environ.get(CHILD_ENV) == "1"
     ranks_wanted = int(getattr(args, "np", None) or 2)
     mine = [measure(n, steps_for(n, steps, sizes), comm, repeat) for n in sizes]
@@ -493,11 +444,10 @@ def run_bench(args, comm) -> int:
                 s = start["runs"][-1]
                 print(f"start-up (fresh process, cached kernels): imports {s['imports']:.2f} s, heated-box built "
                       f"{s['built']:.2f} s, first step done {s['first_step']:.2f} s after process start")
-            checks = targets(mine, multi, start)
-            if checks:
-                print("issue 6 targets:\n  " + "\n  ".join(checks), flush=True)
+            if peer_name:
+                result["peer"] = peer.measure(peer_name, mine[0], steps, repeat)
+                print(peer.report(result["peer"], mine[0]), flush=True)
         if args.json:
-            result["targets"] = targets(mine, multi, start)
             with open(args.json, "w") as f:
                 json.dump(result, f, indent=2)
     return 0
