@@ -4,8 +4,8 @@ PySPH runs its own example of the same size: the lid-driven cavity (`pysph.examp
 square of nx x nx fluid particles inside five layers of solid wall particles, the transport-velocity
 formulation with the quintic spline), nx = sqrt(psph's fluid count). It runs in a child process of
 this interpreter, one core, without output files, twice per block: WARMUP steps, then WARMUP + S
-steps; the difference of the two wall times is the time of S steps without set-up, neighbour-list
-initialisation or Cython compilation (the first run compiles, the later ones load the module). The
+steps; the difference of the two solver times is the time of S steps without set-up, the first
+neighbour-list build or Cython compilation (the first run compiles, the later ones load the module). The
 fastest of `repeat` blocks counts, as for psph. Counted as psph counts: all particles (fluid and
 walls) times steps, per second.
 
@@ -73,11 +73,12 @@ def report(result, mine) -> str:
 
 # --- the child: PySPH's cavity example, timed ------------------------------------------------------
 def _run_cavity(nx, max_steps, out_dir):
-    """One run of PySPH's cavity example for max_steps steps; (wall seconds, fluid, all particles)."""
+    """One run of PySPH's cavity example for max_steps steps; (seconds in the solver, fluid, all particles)."""
     from pysph.examples.cavity import LidDrivenCavity
     app = LidDrivenCavity(output_dir=out_dir)
+    app.setup(["--nx", str(nx), "--max-steps", str(max_steps), "--disable-output", "-q"])   # builds, compiles
     t0 = time.perf_counter()
-    app.run(["--nx", str(nx), "--max-steps", str(max_steps), "--disable-output", "-q"])
+    app.solve()
     wall = time.perf_counter() - t0
     counts = {pa.name: pa.get_number_of_particles() for pa in app.particles}
     return wall, counts["fluid"], sum(counts.values())
