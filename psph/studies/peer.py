@@ -22,8 +22,8 @@ import tempfile
 import time
 
 WARMUP = 5
-INSTALL_HINT = ("install it into this environment with `{python} -m pip install pysph` (it compiles Cython "
-                "code: several minutes) and run the bench again")
+INSTALL_HINT = ("install it into this environment with `{python} -m pip install pysph` (it compiles its Cython "
+                "code, which takes a long while: 40 minutes on a busy 2-core machine) and run the bench again")
 
 
 def pysph_version():
