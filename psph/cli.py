@@ -3,7 +3,7 @@ import argparse
 import os
 import sys
 
-from psph.errors import BlowUp, PsphError
+from psph.errors import BlowUp, Interrupted, PsphError
 
 COMMANDS = ("case", "list", "check", "plot", "bench", "study", "sweep", "compare-eos", "dtconst", "measure")
 EXIT_INPUT, EXIT_BLOWUP, EXIT_CRASH = 2, 3, 1
@@ -30,6 +30,7 @@ def parser():
                    "for a flow at uniform temperature)")
     p.add_argument("--restart", metavar="OUT", help="continue the run in OUT from its last complete snapshot "
                    "(any number of ranks) and append to OUT; use the same scene and --set values")
+    p.add_argument("--overwrite", action="store_true", help="replace the run already in the output directory")
     sub.add_parser("list", help="list the built-in scenes")
     p = sub.add_parser("check", help="validate a scene and show particles, physics and time-step limits")
     _add_scene_args(p)
@@ -137,6 +138,10 @@ def main(argv=None):
             from psph.parallel import launch
             return launch.rerun(ranks, argv)
         return COMMAND_FUNCS[args.command](args, comm)
+    except Interrupted as e:
+        again = f"; continue with: {_continue_command(args, e.out)}" if e.out else ""
+        _say(comm, f"psph: {e}{again}")
+        return 128 + e.signal_number
     except BlowUp as e:
         _say(comm, f"psph: {e}")
         return EXIT_BLOWUP
@@ -144,6 +149,10 @@ def main(argv=None):
         _say(comm, f"psph: error: {e}")
         return EXIT_INPUT
     except KeyboardInterrupt:
+        # outside a run's steps (or a second Ctrl-C): the other ranks may be waiting in a collective
+        _say(comm, "psph: interrupted")
+        if comm is not None and comm.size > 1:
+            comm.abort(130)
         return 130
     except Exception:
         import traceback
@@ -153,6 +162,17 @@ def main(argv=None):
         if comm is not None and comm.size > 1:
             comm.abort(EXIT_CRASH)
         return EXIT_CRASH
+
+
+def _continue_command(args, out) -> str:
+    """The command line that continues a stopped run in ``out``."""
+    import shlex
+    words = ["python", "-m", "psph", getattr(args, "scene", "") or ""]
+    for item in getattr(args, "overrides", []) or []:
+        words += ["--set", item]
+    if getattr(args, "end_time", None) is not None:
+        words += ["--end-time", repr(args.end_time)]
+    return shlex.join(words + ["--restart", str(out)])
 
 
 def _say(comm, msg):
@@ -176,7 +196,7 @@ def cmd_check(args, comm):
     from psph.simulation import Simulation
     from psph import timestep
     scene = load_scene(args.scene, args.overrides)
-    sim = Simulation(scene, comm)
+    sim = Simulation(scene, comm, settle=False)
     if comm.rank == 0:
         print("# resolved scene")
         print(dumps(scene))
@@ -207,6 +227,8 @@ def cmd_check(args, comm):
                   "the run will stop with a blow-up message if it does")
         steps = scene["time"]["end"] / value
         print(f"  dt = {value:.6g} s ({name}); about {steps:.0f} steps to t = {scene['time']['end']:g} s")
+        if sim.settle_note():
+            print(f"  {sim.settle_note()}")
     return 0
 
 
@@ -228,7 +250,8 @@ def cmd_case(args, comm):
                             "drop --out")
         out = args.restart
         point = load_restart(out)
-    sim = Simulation(scene, comm, out_dir=out, progress=not args.no_progress, restart=point)
+    sim = Simulation(scene, comm, out_dir=out, progress=not args.no_progress, restart=point,
+                     overwrite=args.overwrite)
     if comm.rank == 0:
         if point is not None:
             print(f"restart from {point.path} Step#{point.index}: t = {point.time:.6g} s, step {point.step} "
@@ -236,6 +259,8 @@ def cmd_case(args, comm):
         print(f"psph {scene['name']}: {sim.n_total} particles " +
               ", ".join(f"{v} {k}" for k, v in sim.counts.items() if v) +
               f" on {comm.size} rank(s); step: " + " -> ".join(sim.pipeline.names()), flush=True)
+        if sim.settle_note():
+            print(sim.settle_note(), flush=True)
     row = sim.run()
     if comm.rank == 0:
         png = None

@@ -28,3 +28,18 @@ class BlowUp(PsphError):
 
 class InputError(PsphError):
     """Other bad input, e.g. an unreadable or malformed snapshot file."""
+
+
+class OutputError(PsphError):
+    """Output could not be written (disk full, permissions); the message names the last
+    complete snapshot and how to continue."""
+
+
+class Interrupted(PsphError):
+    """The run stopped on a signal (SIGINT, SIGTERM) at a step boundary, on every rank together.
+    `out` is the run directory to continue with --restart (None: nothing was written)."""
+
+    def __init__(self, message: str, signal_number: int, out=None):
+        self.signal_number = signal_number
+        self.out = out
+        super().__init__(message)

@@ -44,6 +44,8 @@ class State:
         self.limits = {}
         self.static_limits = {}
         self.failure = (0, -1)
+        self.stop_requested = 0   # signal number this rank caught (psph.simulation), 0: none
+        self.stop = 0             # the largest one any rank caught, agreed in the timestep reduce
         self.c_max = 0.0          # largest sound speed on owned fluid, from the EOS stage
         kernel, h_over_dx = kernel_params[0], scene["particles"]["h_over_dx"]
         self.conduction_scale = 1.0 / lattice_laplacian_ratio(kernel, h_over_dx, conduction.ETA2_OVER_H2)
@@ -328,7 +330,8 @@ class TimeStep(Stage):
     """Limits (3) and (4) on owned particles, the blow-up check, and ONE global MIN reduce.
 
     A MIN is exact, so dt is the same bit pattern on any number of ranks. The failure code
-    travels in the same reduce, encoded as -(cause * 2^40 + id).
+    travels in the same reduce, encoded as -(cause * 2^40 + id), and so does a stop request
+    (a caught signal, as -signum), so every rank stops at the same step boundary.
     """
     name = "timestep"
 
@@ -365,14 +368,15 @@ class TimeStep(Stage):
                                            P["U"], P["T"], P["rho"], P["rho0"], s.layout.bounds, self.band,
                                            self.motion, self.T_band)
         code = -(float(cause) * 2.0**40 + float(max(pid, 0))) if cause else 0.0
-        values = [s.static_limits[k] for k in timestep.LIMITS] + [code]
+        values = [s.static_limits[k] for k in timestep.LIMITS] + [code, -float(s.stop_requested)]
         reduced = s.domain.comm.min_array(values)
-        s.limits = dict(zip(timestep.LIMITS, (float(v) for v in reduced[:-1])))
-        if reduced[-1] < 0:
-            v = int(-reduced[-1])
+        s.limits = dict(zip(timestep.LIMITS, (float(v) for v in reduced[:-2])))
+        if reduced[-2] < 0:
+            v = int(-reduced[-2])
             s.failure = (v >> 40, v & ((1 << 40) - 1))
         else:
             s.failure = (0, -1)
+        s.stop = int(-reduced[-1])
 
 
 class Pipeline:

@@ -1,16 +1,29 @@
-"""A run: layout -> strips -> pipeline -> step loop with outputs, diagnostics and the run log."""
+"""A run: layout -> strips -> pipeline, and Simulation.step, the one place simulated time advances.
+
+Settling (Simulation.settle), the run loop (Simulation.run), the bench and the studies all call
+step().  Output, diagnostics, the run log and progress are RunObservers of the run, told after
+every step and at every output, not branches of the loop.  SIGINT and SIGTERM during a run set
+a stop request that travels in the step's global MIN reduce (psph.pipeline.TimeStep), so every
+rank stops at the same step boundary; a run stopped between outputs writes a checkpoint that
+--restart continues from (psph.io.restart).
+"""
 import json
 import math
 import os
+import signal
 import sys
+import threading
 import time
 
 import numpy as np
 
 import psph
-from psph.errors import BlowUp, PsphError
+from psph.errors import BlowUp, Interrupted, OutputError, PsphError
 from psph.io.diagnostics import DiagnosticsCSV
 from psph.io import restart as restarts
+from psph.io.rundir import RunDirectory
+from psph.io.safe_snapshots import SafeSnapshotWriter
+from psph.io.snapshots import step_name
 from psph.io.xdmf import write_xdmf
 from psph.parallel import Domain
 from psph.particles import BODY, FLUID, KIND_NAMES, SNAPSHOT_FIELDS, WALL
@@ -25,10 +38,26 @@ from psph import timestep
 
 
 class Simulation:
-    def __init__(self, scene, comm, out_dir=None, progress=False, restart=None):
-        # restart: a psph.io.restart.RestartPoint to continue from (None: start at t = 0)
+    """One run of a scene on ``comm``'s ranks.
+
+    out_dir: where output goes (claimed for the run, psph.io.rundir: overwrite=True replaces a
+    run already there); restart: a psph.io.restart.RestartPoint to continue from (None: start at
+    t = 0); settle=False: leave out the settling phase (initial.settle_time; psph check shows
+    its estimate, settle_plan, and the unsettled state's limits).
+    """
+
+    def __init__(self, scene, comm, out_dir=None, progress=False, restart=None, settle=True, overwrite=False):
         self.scene, self.comm, self.out_dir, self.restart = scene, comm, out_dir, restart
         self.progress = progress and comm.rank == 0
+        self.run_dir = RunDirectory(out_dir, comm, resume=restart is not None, overwrite=overwrite) \
+            if out_dir else None
+        try:
+            self._build(scene, comm, restart, settle)
+        except BaseException:
+            self.close()
+            raise
+
+    def _build(self, scene, comm, restart, settle):
         geo = geometry(scene)
         kernel = KERNELS[scene["particles"]["kernel"]]
         support = SUPPORT * geo.h
@@ -43,8 +72,14 @@ class Simulation:
         self.state = State(scene, lay, self.domain, kp, law, par)
         self.physics = scene_physics(scene, lay)
         self.pipeline = build_pipeline(scene, lay, self.domain)
+        self.stepping = self.pipeline       # the pipeline step() runs: the settling one while settling
         s = self.state
-        self.settle_log = None
+        self.settle_log = self.settle_plan = self.settle_pipeline = None
+        self.outputs = 0                    # index of the next output
+        self.last_row = None
+        self.steps_run, self.wall_seconds = 0, 0.0
+        self.counts = {KIND_NAMES[k]: lay.count(k) for k in (FLUID, WALL, BODY)}
+        self.n_total = lay.n_total
         if restart is None:
             # the strip's particles go straight into the rank's particle store: no second copy
             local = lay.materialise(out=self.domain.store_view(len(lay.initial)))
@@ -52,18 +87,28 @@ class Simulation:
             s.P, s.i0, s.i1, s.nb = self.domain.redistribute(local)
             del local
             if float(scene["initial"].get("settle_time", 0.0) or 0.0) > 0:
-                self.settle()
-            self.pipeline.run(self.pipeline.setup, s)
+                self._plan_settling()
+                if not settle:
+                    self.settle_pipeline = None
+            if self.settle_pipeline is None:
+                self._setup()
         else:
             s.P, s.i0, s.i1, s.nb = self.domain.distribute(restarts.restored_particles(restart, lay))
             lay.release()
+            restarts.check_scene(restart, scene)
             s.t, s.step = restart.time, restart.step
+            self.outputs = restart.next_output
             self.pipeline.run(self.pipeline.setup, s)
             restarts.reimpose(restart, s, self.pipeline)
-        self.counts = {KIND_NAMES[k]: lay.count(k) for k in (FLUID, WALL, BODY)}
-        self.n_total = lay.n_total
-        fixed = float(scene["time"].get("dt", 0.0) or 0.0)
-        name, value = timestep.binding(s.limits)
+            self._check_limits()
+
+    def _setup(self):
+        self.pipeline.run(self.pipeline.setup, self.state)
+        self._check_limits()
+
+    def _check_limits(self):
+        fixed = float(self.scene["time"].get("dt", 0.0) or 0.0)
+        name, value = timestep.binding(self.state.limits)
         if not math.isfinite(value) and fixed <= 0:
             raise PsphError("physics: nothing evolves in this scene (motion and conduction both off, or no "
                             "conductivity); set physics.motion = true or a material kappa > 0")
@@ -71,32 +116,77 @@ class Simulation:
             raise PsphError(f"time.dt: {fixed:g} s cannot be stable: the {name} limit is {value:.4g} s; "
                             f"use time.dt <= {value:.4g} or time.dt = 0 for automatic steps")
 
-    def settle(self):
-        """initial.settle_time: run the scene with heat off and damped velocities before t = 0
-        (psph.physics.relaxation), then restart the clock; the settled positions and velocities are
-        the initial state. Recorded in run.json under "settle"."""
-        s, ini = self.state, self.scene["initial"]
+    # --- settling ---------------------------------------------------------------------------
+    def _plan_settling(self):
+        """Build the settling pipeline and run its setup: its time-step limits give the estimate."""
+        ini = self.scene["initial"]
         settle_time, tau = float(ini["settle_time"]), float(ini["settle_tau"])
         if tau <= 0:
             raise PsphError(f"initial.settle_tau: must be > 0 when initial.settle_time > 0 (got {tau:g})")
-        pipe = build_settle_pipeline(self.scene, self.layout, self.domain)
+        pipe = self.settle_pipeline = build_settle_pipeline(self.scene, self.layout, self.domain)
+        pipe.run(pipe.setup, self.state)
+        fixed = float(self.scene["time"].get("dt", 0.0) or 0.0)
+        dt = fixed if fixed > 0 else min(self.state.limits.values())
+        steps = math.ceil(settle_time / dt * (1 - 1e-12)) if math.isfinite(dt) and dt > 0 else 0
+        self.settle_plan = dict(time=settle_time, tau=tau, dt=dt, steps=steps)
+
+    def settle_steps(self) -> int:
+        """Estimated steps of the settling phase before t = 0 (0: the scene does not settle)."""
+        return self.settle_plan["steps"] if self.settle_plan else 0
+
+    def settle_note(self) -> str:
+        """One line on the settling phase for the run header and psph check ("" if none)."""
+        plan = self.settle_plan
+        if not plan:
+            return ""
+        return (f"settling: {plan['time']:g} s of scene time with heat off before t = 0 (about "
+                f"{plan['steps']} steps at dt = {plan['dt']:.3g} s; not part of time.end or --end-time); "
+                "skip it with --set initial.settle_time=0")
+
+    def settle(self, observers=()):
+        """initial.settle_time: run the scene with heat off and damped velocities before t = 0
+        (psph.physics.relaxation), then restart the clock; the settled positions and velocities are
+        the initial state. Recorded in run.json under "settle". Nothing to do if the scene does not
+        settle or has settled."""
+        pipe = self.settle_pipeline
+        if pipe is None:
+            return
+        s, plan = self.state, self.settle_plan
+        settle_time = plan["time"]
         wall0 = time.perf_counter()
-        pipe.run(pipe.setup, s)
-        while s.t < settle_time * (1 - 1e-14):
-            s.dt = self.next_dt(settle_time)
-            pipe.run(pipe.step, s)
-            s.step += 1
-            s.t = settle_time if abs(settle_time - (s.t + s.dt)) < 1e-12 * max(1.0, settle_time) else s.t + s.dt
-            if s.failure[0]:
-                cause, pid = s.failure
-                raise BlowUp(f"blow-up while settling (initial.settle_time) at step {s.step} (t = {s.t:.6g} s "
-                             f"before the start): {CAUSES.get(cause, 'unknown cause')} (particle id {pid})",
-                             s.step, s.t, CAUSES.get(cause, "unknown cause"))
-        self.settle_log = dict(time=settle_time, tau=tau, steps=s.step, pipeline=pipe.names(),
+        self.stepping = pipe
+        try:
+            while s.t < settle_time * (1 - 1e-14):
+                self.step(settle_time)
+                for observer in observers:
+                    observer.stepped(self)
+                if s.stop:
+                    raise Interrupted(f"stopped by {signal.Signals(s.stop).name} while settling, at step "
+                                      f"{s.step} of about {plan['steps']} (t = {s.t:.6g} of {settle_time:g} s "
+                                      "before the start); nothing was written: run it again (settling starts "
+                                      "over), or skip settling with --set initial.settle_time=0", s.stop)
+        finally:
+            self.stepping = self.pipeline
+        self.settle_log = dict(time=settle_time, tau=plan["tau"], steps=s.step, pipeline=pipe.names(),
                                max_speed=self.diagnostics()["max_speed"],
                                wall_seconds=time.perf_counter() - wall0,
                                kernels={k: {"calls": v[0], "seconds": v[1]} for k, v in pipe.timers.items()})
         s.t, s.step = 0.0, 0
+        self.settle_pipeline = None
+        self._setup()
+
+    # --- the step ---------------------------------------------------------------------------
+    def step(self, t_target=math.inf):
+        """Advance one time step towards t_target, landing on it exactly: the only place the
+        simulated time moves. BlowUp (on every rank together) if the state became unphysical."""
+        s, pipe = self.state, self.stepping
+        s.dt = self.next_dt(t_target)
+        pipe.run(pipe.step, s)
+        s.step += 1
+        s.t = t_target if abs(t_target - (s.t + s.dt)) < 1e-12 * max(1.0, t_target) else s.t + s.dt
+        if s.failure[0]:
+            cause, pid = s.failure
+            raise BlowUp(self._blowup_message(cause, pid), s.step, s.t, CAUSES.get(cause, "unknown cause"))
 
     # --- time step ------------------------------------------------------------------------
     def next_dt(self, t_target):
@@ -133,82 +223,107 @@ class Simulation:
 
     # --- the run --------------------------------------------------------------------------
     def run(self, end_time=None):
-        scene, s, comm = self.scene, self.state, self.comm
+        """Settle (if the scene does), then step to the end time with an output every
+        time.output_interval; the last output's diagnostics row. Interrupted (every rank) on
+        SIGINT/SIGTERM, BlowUp on a blow-up, OutputError when output cannot be written."""
+        scene, s = self.scene, self.state
         end = float(end_time if end_time is not None else scene["time"]["end"])
         interval = float(scene["time"]["output_interval"])
         max_steps = int(scene["time"].get("max_steps", 0) or 0)
-        out = self.out_dir
-        writer = diag = None
-        if out:
-            if comm.rank == 0:
-                os.makedirs(out, exist_ok=True)
-            comm.barrier()
-            resume = self.restart.index if self.restart is not None else None
-            writer = restarts.SafeSnapshotWriter(os.path.join(out, "snapshots.h5"), comm, scene_to_toml(scene),
-                                                 psph.__version__, resume_after=resume)
-            if comm.rank == 0:
-                csv_path = os.path.join(out, "diagnostics.csv")
-                diag = DiagnosticsCSV(csv_path) if resume is None else restarts.reopen_diagnostics(csv_path, resume + 1)
-        outputs = 0 if self.restart is None else self.restart.index + 1
-        status, message = "ok", ""
-        wall0 = time.perf_counter()
-        steps0 = s.step
-        bar = self._progress_bar(end)
-
-        def output():
-            nonlocal outputs
-            if self.physics["heat"]:
-                # the step's temperature stage ran before the last half kick: report T = U/cp of now
-                P = s.P
-                eos.temperature_from_energy(s.i0, s.i1, P["kind"], P["U"], P["cp"], P["T"])
-            row = self.diagnostics()
-            if writer is not None:
-                writer.write(outputs, s.t, s.step, self.snapshot_fields(),
-                             {restarts.LIMITS_ATTR: [s.limits[k] for k in timestep.LIMITS]})
-            if diag is not None:
-                diag.write_row(row)
-            outputs += 1
-            return row
-
-        n_out = max(1, int(round(end / interval)))
-        first = 1 if self.restart is None else restarts.first_output_slot(self.restart, interval)
-        self.last_row = output() if self.restart is None else self.diagnostics()
+        if self.restart is not None and end <= self.restart.time * (1 + 1e-12):
+            raise PsphError(f"time.end: {end:g} s is not after t = {self.restart.time:.6g} s, where the run in "
+                            f"{self.out_dir} stopped ({step_name(self.restart.index)}); give a later --end-time")
+        status, message, observers = "error", "", []
         try:
-            for k in range(first, n_out + 1):
-                t_target = end if k == n_out else k * interval
-                while s.t < t_target * (1 - 1e-14):
-                    s.dt = self.next_dt(t_target)
-                    self.pipeline.run(self.pipeline.step, s)
-                    s.step += 1
-                    s.t = t_target if abs(t_target - (s.t + s.dt)) < 1e-12 * max(1.0, t_target) else s.t + s.dt
-                    if s.failure[0]:
-                        cause, pid = s.failure
-                        raise BlowUp(self._blowup_message(cause, pid, outputs), s.step, s.t, CAUSES.get(cause, "unknown cause"))
-                    if max_steps and s.step - steps0 >= max_steps:
-                        break
-                    if bar:
-                        bar.update(s.t)
-                self.last_row = output()
-                if max_steps and s.step - steps0 >= max_steps:
-                    break
-        except BlowUp as e:  # detected through the global reduce: every rank is here together
-            status, message = "blow-up", str(e)
-            raise
-        except BaseException:
-            # this rank failed alone: no collective call may follow (peers would wait forever);
-            # the CLI aborts the job
-            status = "error"
+            with StopOnSignal(s):
+                if self.settle_pipeline is not None:
+                    bar = self._progress(self.settle_plan["time"], f"{scene['name']} settling")
+                    try:
+                        self.settle([bar] if bar else [])
+                    finally:
+                        if bar:
+                            bar.finished(self, "", "")
+                observers = self.observers(end)
+                wall0, steps0 = time.perf_counter(), s.step
+                try:
+                    self._advance(end, interval, max_steps, observers)
+                finally:
+                    self.wall_seconds = time.perf_counter() - wall0
+                    self.steps_run = s.step - steps0
+            status = "ok"
+        except (BlowUp, Interrupted) as e:  # detected through the global reduce: every rank is here together
+            status, message = ("blow-up" if isinstance(e, BlowUp) else "interrupted"), str(e)
             raise
         finally:
-            if bar:
-                bar.close()
-            self.wall_seconds = time.perf_counter() - wall0
-            self.steps_run = s.step - steps0
-            if out and status != "error":
-                self.write_run_log(os.path.join(out, "run.json"), status, message)
-                if comm.rank == 0:
-                    self._write_xdmf(out)
+            # after "error" this rank may have failed alone: the observers make no collective call
+            for observer in observers:
+                observer.finished(self, status, message)
+            self.close()
         return self.last_row
+
+    def _advance(self, end, interval, max_steps, observers):
+        s = self.state
+        n_out = max(1, int(round(end / interval)))
+        if self.restart is None:
+            first = 1
+            self._output(observers)
+        else:
+            first = restarts.first_output_slot(self.restart, interval)
+            self.last_row = self.diagnostics()
+        steps0 = s.step
+        for k in range(first, n_out + 1):
+            t_target = end if k == n_out else k * interval
+            while s.t < t_target * (1 - 1e-14):
+                self.step(t_target)
+                for observer in observers:
+                    observer.stepped(self)
+                if s.stop or (max_steps and s.step - steps0 >= max_steps):
+                    break
+            stopped_between = s.stop and s.t < t_target * (1 - 1e-14)
+            self._output(observers, checkpoint=stopped_between)
+            if s.stop:
+                raise self._interrupted()
+            if max_steps and s.step - steps0 >= max_steps:
+                break
+
+    def _output(self, observers, checkpoint=False):
+        """Tell the observers about an output (collective). A checkpoint keeps the state as it
+        is, so that a restart from it continues exactly as the run would have."""
+        s = self.state
+        if self.physics["heat"] and not checkpoint:
+            # the step's temperature stage ran before the last half kick: report T = U/cp of now
+            P = s.P
+            eos.temperature_from_energy(s.i0, s.i1, P["kind"], P["U"], P["cp"], P["T"])
+        row = self.diagnostics()
+        for observer in observers:
+            observer.output(self, self.outputs, row, checkpoint)
+        self.outputs += 1
+        self.last_row = row
+
+    def observers(self, end):
+        """What watches the run: output files (with an output directory) and progress."""
+        found = []
+        if self.out_dir:
+            snapshots = SnapshotOutput(self)
+            found += [snapshots, DiagnosticsOutput(self, snapshots.writer), RunLogOutput()]
+        bar = self._progress(end, self.scene["name"], start=self.state.t)
+        return found + ([bar] if bar else [])
+
+    def _progress(self, end, label, start=0.0):
+        return Progress(end, label, start) if self.progress else None
+
+    def _interrupted(self):
+        s = self.state
+        where = os.path.join(self.out_dir, "snapshots.h5") if self.out_dir else None
+        last = (f"; the last snapshot is {step_name(self.outputs - 1)} (t = {s.t:.6g} s) in {where}" if where
+                else "; nothing was written (no output directory)")
+        return Interrupted(f"stopped by {signal.Signals(s.stop).name} at step {s.step} (t = {s.t:.6g} s){last}",
+                           s.stop, self.out_dir)
+
+    def close(self):
+        """Release the output directory for the next run."""
+        if getattr(self, "run_dir", None) is not None:
+            self.run_dir.release()
 
     @staticmethod
     def _write_xdmf(out):
@@ -217,17 +332,15 @@ class Simulation:
         except Exception as exc:  # an index is a convenience: never hide the run's own outcome
             print(f"psph: warning: could not write {out}/snapshots.xdmf: {exc}", file=sys.stderr)
 
-    def _blowup_message(self, cause, pid, outputs):
+    def _blowup_message(self, cause, pid):
         s = self.state
+        if self.stepping is not self.pipeline:
+            return (f"blow-up while settling (initial.settle_time) at step {s.step} (t = {s.t:.6g} s "
+                    f"before the start): {CAUSES.get(cause, 'unknown cause')} (particle id {pid})")
         where = os.path.join(self.out_dir, "snapshots.h5") if self.out_dir else "(no output directory)"
-        last = f"last good snapshot Step#{outputs - 1} kept in {where}" if outputs else "no snapshot written"
+        last = f"last good snapshot Step#{self.outputs - 1} kept in {where}" if self.outputs else "no snapshot written"
         return (f"blow-up at step {s.step} (t = {s.t:.6g} s): {CAUSES.get(cause, 'unknown cause')} "
                 f"(particle id {pid}); {last}")
-
-    def _progress_bar(self, end):
-        if not self.progress:
-            return None
-        return Progress(end, self.scene["name"])
 
     def run_log(self, status="ok", message=""):
         comm = self.comm
@@ -264,31 +377,160 @@ class Simulation:
                 json.dump(log, f, indent=2, default=float)
 
 
-class Progress:
-    """Progress on rank 0: a tqdm bar on a terminal, a line every 10 % otherwise."""
+class StopOnSignal:
+    """While a run steps, SIGINT and SIGTERM ask it to stop: the handler only records the signal
+    in the state (state.stop_requested); the ranks agree on it in the next step's reduce and
+    stop together. A second SIGINT a few seconds after the first stops at once
+    (KeyboardInterrupt; the command line then ends the whole job). Outside a run the default
+    handlers apply."""
 
-    def __init__(self, end, name):
-        self.end, self.name = end, name
-        self.tty = sys.stderr.isatty()
-        self.next_mark = 0.1
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+    PATIENCE = 3.0   # s: a terminal and mpiexec may both deliver one Ctrl-C
+
+    def __init__(self, state):
+        self.state = state
+        self.previous = {}
+        self.first = None
+
+    def _handle(self, signum, frame):
+        now = time.monotonic()
+        if signum == signal.SIGINT and self.first is not None and now - self.first > self.PATIENCE:
+            raise KeyboardInterrupt
+        self.first = now if self.first is None else self.first
+        self.state.stop_requested = max(self.state.stop_requested, int(signum))
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            self.previous = {sig: signal.signal(sig, self._handle) for sig in self.SIGNALS}
+        return self
+
+    def __exit__(self, *exc):
+        for sig, handler in self.previous.items():
+            signal.signal(sig, handler)
+        return False
+
+
+class RunObserver:
+    """Told about a run by Simulation.run: after every step (stepped), at every output
+    (output: the index, the diagnostics row, whether it is a checkpoint) and at the end
+    (finished: status "ok", "blow-up", "interrupted" or "error"; after "error" this rank may
+    have failed alone, so no collective call). output is collective."""
+
+    def stepped(self, sim):
+        pass
+
+    def output(self, sim, index, row, checkpoint):
+        pass
+
+    def finished(self, sim, status, message):
+        pass
+
+
+def on_rank0(comm, action, failure):
+    """Run ``action()`` on rank 0; an OSError there becomes ``failure(exc)`` (an OutputError)
+    raised on every rank, so none waits for the others (collective)."""
+    message = None
+    if comm.rank == 0:
+        try:
+            action()
+        except OSError as exc:
+            message = str(failure(exc))
+    message = comm.bcast(message)
+    if message is not None:
+        raise OutputError(message)
+
+
+class SnapshotOutput(RunObserver):
+    """OUT/snapshots.h5 (psph.io.safe_snapshots): the output contract's fields plus the restart
+    fields and limits at every output and checkpoint."""
+
+    def __init__(self, sim):
+        resume = sim.restart.index if sim.restart is not None else None
+        self.writer = SafeSnapshotWriter(os.path.join(sim.out_dir, "snapshots.h5"), sim.comm,
+                                         scene_to_toml(sim.scene), psph.__version__, resume_after=resume)
+
+    def output(self, sim, index, row, checkpoint):
+        s = sim.state
+        attrs = {restarts.LIMITS_ATTR: [s.limits[k] for k in timestep.LIMITS]}
+        if checkpoint:
+            attrs[restarts.CHECKPOINT_ATTR] = np.int32(1)
+        self.writer.write(index, s.t, s.step, sim.snapshot_fields(), attrs)
+
+
+class DiagnosticsOutput(RunObserver):
+    """OUT/diagnostics.csv: one row per output (none for a checkpoint); rank 0 writes."""
+
+    def __init__(self, sim, writer):
+        self.comm, self.writer, self.csv = sim.comm, writer, None
+        path = os.path.join(sim.out_dir, "diagnostics.csv")
+        point = sim.restart
+
+        def start():
+            self.csv = DiagnosticsCSV(path) if point is None else restarts.reopen_diagnostics(path, point.diagnostics_rows)
+        on_rank0(self.comm, start, lambda exc: writer._failure(exc, path))
+
+    def output(self, sim, index, row, checkpoint):
+        if not checkpoint:
+            on_rank0(self.comm, lambda: self.csv.write_row(row), lambda exc: self.writer._failure(exc, self.csv.path))
+
+
+class RunLogOutput(RunObserver):
+    """OUT/run.json (and the snapshots.xdmf index) when the run ends."""
+
+    def finished(self, sim, status, message):
+        if status != "error":
+            sim.write_run_log(os.path.join(sim.out_dir, "run.json"), status, message)
+            if sim.comm.rank == 0:
+                sim._write_xdmf(sim.out_dir)
+
+
+class Progress(RunObserver):
+    """Progress on rank 0: a live tqdm bar with its ETA on a terminal; elsewhere (under mpiexec,
+    in CI, piped) a plain line every 5 % of the simulated time."""
+
+    LINE_EVERY = 0.05
+
+    def __init__(self, end, label, start=0.0, stream=None):
+        self.end, self.label, self.start = float(end), label, float(start)
+        self.stream = stream if stream is not None else sys.stderr
         self.bar = None
-        if self.tty:
-            from tqdm import tqdm
-            self.bar = tqdm(total=end, desc=name, unit="s", mininterval=0.5, file=sys.stderr,
-                            bar_format="{desc}: {percentage:3.0f}%|{bar}| t={n:.4g}/{total:.4g} s [{elapsed}<{remaining}]")
         self.t0 = time.perf_counter()
+        self.next_mark = math.floor(self.fraction(start) / self.LINE_EVERY + 1e-9) * self.LINE_EVERY + self.LINE_EVERY
+        if self.stream.isatty():
+            from tqdm import tqdm
+            self.bar = tqdm(total=self.end, initial=self.start, desc=label, unit="s", mininterval=0.5,
+                            file=self.stream, dynamic_ncols=True,
+                            bar_format="{desc}: {percentage:3.0f}%|{bar}| t={n:.4g}/{total:.4g} s "
+                                       "[{elapsed}<{remaining}]")
+
+    def fraction(self, t):
+        return min(t, self.end) / self.end if self.end > 0 else 1.0
+
+    def stepped(self, sim):
+        self.update(sim.state.t)
 
     def update(self, t):
+        t = min(t, self.end)
         if self.bar is not None:
-            self.bar.n = min(t, self.end)
-            self.bar.refresh() if time.perf_counter() - self.bar.last_print_t > 0.5 else None
-        elif t >= self.next_mark * self.end:
-            print(f"{self.name}: t = {t:.4g} / {self.end:.4g} s ({100 * t / self.end:.0f} %, "
-                  f"{time.perf_counter() - self.t0:.1f} s)", file=sys.stderr, flush=True)
-            while self.next_mark * self.end <= t:
-                self.next_mark += 0.1
+            self.bar.update(t - self.bar.n)   # tqdm redraws at most every mininterval
+            return
+        done = self.fraction(t)
+        if done + 1e-12 < self.next_mark:
+            return
+        wall = time.perf_counter() - self.t0
+        rate = (t - self.start) / wall if wall > 0 else 0.0
+        left = f", about {_duration((self.end - t) / rate)} left" if rate > 0 and t < self.end else ""
+        print(f"{self.label}: t = {t:.4g} / {self.end:.4g} s ({100 * done:.0f} %), {_duration(wall)} wall{left}",
+              file=self.stream, flush=True)
+        while self.next_mark <= done + 1e-12:
+            self.next_mark += self.LINE_EVERY
 
-    def close(self):
+    def finished(self, sim, status, message):
         if self.bar is not None:
-            self.bar.n = self.bar.total if self.bar.n >= self.bar.total * 0.999 else self.bar.n
             self.bar.close()
+            self.bar = None
+
+
+def _duration(seconds) -> str:
+    seconds = int(round(seconds))
+    return f"{seconds // 60} min {seconds % 60:02d} s" if seconds >= 60 else f"{seconds} s"

@@ -29,7 +29,7 @@ import h5py
 import numpy as np
 
 STEP_PREFIX = "Step#"
-_STEP_NAME = re.compile(r"^Step#(\d+)$")
+STEP_NAME = re.compile(r"^Step#(\d+)$")
 
 
 def step_name(index: int) -> str:
@@ -66,7 +66,7 @@ class SerialComm:
         pass
 
 
-def _storage_dtype(name: str, values: np.ndarray) -> np.dtype:
+def storage_dtype(name: str, values: np.ndarray) -> np.dtype:
     """Contract dtypes: int64 id, int32 kind, float64 floats, int64 other integers."""
     if name == "id":
         return np.dtype(np.int64)
@@ -131,8 +131,9 @@ def _h5py_has_mpi() -> bool:
     return bool(h5py.get_config().mpi)
 
 
-def _write_step_group(h5file, index, time, step, columns) -> None:
-    """Serial write of one complete step (gather mode, rank 0)."""
+def write_step_group(h5file, index, time, step, columns, attrs=None) -> None:
+    """Serial write of one complete step (gather mode, rank 0); ``attrs``: more group attributes,
+    written before ``complete``."""
     name = step_name(index)
     if name in h5file:  # an earlier, possibly interrupted, write of the same index
         del h5file[name]
@@ -141,6 +142,8 @@ def _write_step_group(h5file, index, time, step, columns) -> None:
         group.create_dataset(field, data=values)
     group.attrs["time"] = float(time)
     group.attrs["step"] = int(step)
+    for key, value in (attrs or {}).items():
+        group.attrs[key] = value
     h5file.flush()
     group.attrs["complete"] = np.int32(1)
     h5file.flush()
@@ -203,11 +206,18 @@ class SnapshotWriter:
                 action(*args)
             except Exception as exc:  # re-raised below, on every rank
                 error = exc
-        message = self.comm.bcast(None if error is None else f"{self.path}: {error}")
+        from psph.errors import PsphError
+
+        # a user-facing error (disk full) is raised as itself on every rank, printed once
+        verdict = None if error is None else (isinstance(error, PsphError), str(error))
+        verdict = self.comm.bcast(verdict)
         if error is not None:
             raise error
-        if message is not None:
-            raise OSError(f"snapshot write failed on rank 0: {message}")
+        if verdict is not None:
+            user_facing, message = verdict
+            if user_facing:
+                raise PsphError(message)
+            raise OSError(f"snapshot write failed on rank 0: {self.path}: {message}")
 
     def _agree_fields_valid(self, fields) -> None:
         """Every rank checks its fields; all raise together so no rank hangs in a collective."""
@@ -232,7 +242,9 @@ class SnapshotWriter:
         gathered = self.comm.gather_arrays({k: np.asarray(v) for k, v in fields.items()})
         self._on_root(self._write_gathered, index, time, step, gathered)
 
-    def _write_gathered(self, index, time, step, gathered):
+    @staticmethod
+    def sorted_columns(gathered) -> dict:
+        """The gathered fields sorted by id, in their storage dtypes."""
         ids = np.asarray(gathered["id"], dtype=np.int64)
         order = np.argsort(ids, kind="stable")
         if len(ids) > 1 and np.any(np.diff(ids[order]) == 0):
@@ -240,9 +252,12 @@ class SnapshotWriter:
         columns = {}
         for name, values in gathered.items():
             values = np.asarray(values)
-            columns[name] = values[order].astype(_storage_dtype(name, values), copy=False)
+            columns[name] = values[order].astype(storage_dtype(name, values), copy=False)
+        return columns
+
+    def _write_gathered(self, index, time, step, gathered):
         with h5py.File(self.path, "a") as f:
-            _write_step_group(f, index, time, step, columns)
+            write_step_group(f, index, time, step, self.sorted_columns(gathered))
 
     def _write_mpio(self, index, time, step, fields):
         comm = self.comm
@@ -260,7 +275,7 @@ class SnapshotWriter:
             raise ValueError("mpio snapshot: particle ids must be a permutation of 0..N-1")
         # Same datasets with the same dtypes on every rank (empty ranks may have odd dtypes).
         names = comm.bcast(list(fields))
-        dtypes = comm.bcast({k: _storage_dtype(k, np.asarray(v)).str for k, v in fields.items()})
+        dtypes = comm.bcast({k: storage_dtype(k, np.asarray(v)).str for k, v in fields.items()})
 
         dxpl = self._collective_dxpl()
         name = step_name(index)
@@ -279,7 +294,7 @@ class SnapshotWriter:
 
 
 # -- reading -----------------------------------------------------------------------------------
-def _open_for_reading(path):
+def open_for_reading(path):
     path = os.fspath(path)
     if not os.path.exists(path):
         raise _input_error(f"{path}: no such snapshot file; run a case first (python -m psph CASE --out DIR)")
@@ -291,13 +306,20 @@ def _open_for_reading(path):
         raise _input_error(f"{path}: cannot be read ({exc}); the file may be damaged") from exc
 
 
-def _steps_in(h5file) -> list[tuple[int, float, int, bool]]:
+def steps_in(h5file) -> list[tuple[int, float, int, bool]]:
     steps = []
     for key in h5file.keys():
-        match = _STEP_NAME.match(key)
-        if not match or not isinstance(h5file[key], h5py.Group):
+        match = STEP_NAME.match(key)
+        if not match:
             continue
-        attrs = h5file[key].attrs
+        try:
+            group = h5file[key]
+        except (KeyError, OSError):  # a link to a step file that is missing: not a complete step
+            steps.append((int(match.group(1)), float("nan"), -1, False))
+            continue
+        if not isinstance(group, h5py.Group):
+            continue
+        attrs = group.attrs
         complete = int(attrs.get("complete", 0)) == 1
         time = float(attrs["time"]) if "time" in attrs else float("nan")
         step = int(attrs["step"]) if "step" in attrs else -1
@@ -308,8 +330,8 @@ def _steps_in(h5file) -> list[tuple[int, float, int, bool]]:
 
 def list_steps(path) -> list[tuple[int, float, int, bool]]:
     """(index, time, step, complete) of every Step# group, by index."""
-    with _open_for_reading(path) as f:
-        return _steps_in(f)
+    with open_for_reading(path) as f:
+        return steps_in(f)
 
 
 def _decode(value):
@@ -329,8 +351,8 @@ def read_snapshot(path, index: int = -1):
     file's ``scene``, ``psph_version``, ``ranks``, ``writer``.
     """
     path = os.fspath(path)
-    with _open_for_reading(path) as f:
-        steps = _steps_in(f)
+    with open_for_reading(path) as f:
+        steps = steps_in(f)
         if not steps:
             raise _input_error(f"{path}: not a psph snapshot file (no Step# groups); run a case first")
         complete = [s[0] for s in steps if s[3]]

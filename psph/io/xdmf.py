@@ -14,7 +14,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from psph.io.snapshots import _open_for_reading, _steps_in, step_name
+from psph.io.snapshots import open_for_reading, steps_in, step_name
 
 _NUMBER_TYPES = {"f": "Float", "i": "Int", "u": "UInt"}
 
@@ -52,8 +52,8 @@ def write_xdmf(h5path, xdmf_path) -> str:
     series = ET.SubElement(
         domain, "Grid", Name="particles", GridType="Collection", CollectionType="Temporal"
     )
-    with _open_for_reading(h5path) as f:
-        for index, time, _step, complete in _steps_in(f):
+    with open_for_reading(h5path) as f:
+        for index, time, _step, complete in steps_in(f):
             if not complete:
                 continue
             group_name = step_name(index)

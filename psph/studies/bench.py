@@ -34,7 +34,7 @@ import time
 
 import numpy as np
 
-from psph.errors import BlowUp, PsphError
+from psph.errors import PsphError
 from psph.physics import density
 from psph.scene import load_scene
 
@@ -57,17 +57,6 @@ def bench_scene(n_fluid: int) -> dict:
     Lx = float(load_scene(SCENE)["domain"]["size"][0])
     # the step is measured, not the scene's settling before t = 0
     return load_scene(SCENE, [f"particles.dx={Lx / side!r}", "time.max_steps=0", "initial.settle_time=0"])
-
-
-def advance(sim):
-    """One step exactly as Simulation.run takes it (automatic dt, no output)."""
-    s = sim.state
-    s.dt = sim.next_dt(math.inf)
-    sim.pipeline.run(sim.pipeline.step, s)
-    s.step += 1
-    s.t += s.dt
-    if s.failure[0]:
-        raise BlowUp(f"bench: blow-up at step {s.step}", s.step, s.t, str(s.failure[0]))
 
 
 # --- memory -------------------------------------------------------------------------------------
@@ -113,7 +102,7 @@ def load_kernels(comm):
         from psph.simulation import Simulation
         sim = Simulation(bench_scene(400), comm)
         for _ in range(2):
-            advance(sim)
+            sim.step()
         _kernels_loaded = True
 
 
@@ -135,7 +124,7 @@ def measure(n_particles: int, steps: int, comm, repeat: int = 1) -> dict:
     t_setup = time.perf_counter()
     sim = Simulation(scene, comm)
     for _ in range(WARMUP_STEPS):
-        advance(sim)
+        sim.step()
     setup_seconds = time.perf_counter() - t_setup
     best = None
     for _ in range(max(1, repeat)):
@@ -147,7 +136,7 @@ def measure(n_particles: int, steps: int, comm, repeat: int = 1) -> dict:
         step_seconds = []
         for _ in range(steps):
             t = time.perf_counter()
-            advance(sim)
+            sim.step()
             step_seconds.append(time.perf_counter() - t)
         comm.barrier()
         cpu = time.thread_time() - c0
@@ -278,7 +267,7 @@ def first_step_probe():
     imported = seconds_since_process_start()
     sim = Simulation(load_scene(SCENE, ["initial.settle_time=0"]), Comm.local())
     built = seconds_since_process_start()
-    advance(sim)
+    sim.step()
     print(json.dumps(dict(imports=imported, built=built, first_step=seconds_since_process_start())))
 
 
