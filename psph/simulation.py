@@ -467,11 +467,11 @@ class DiagnosticsOutput(RunObserver):
 
         def start():
             self.csv = DiagnosticsCSV(path) if point is None else restarts.reopen_diagnostics(path, point.diagnostics_rows)
-        on_rank0(self.comm, start, lambda exc: writer._failure(exc, path))
+        on_rank0(self.comm, start, lambda exc: writer.output_error(exc, path))
 
     def output(self, sim, index, row, checkpoint):
         if not checkpoint:
-            on_rank0(self.comm, lambda: self.csv.write_row(row), lambda exc: self.writer._failure(exc, self.csv.path))
+            on_rank0(self.comm, lambda: self.csv.write_row(row), lambda exc: self.writer.output_error(exc, self.csv.path))
 
 
 class RunLogOutput(RunObserver):

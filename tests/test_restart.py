@@ -18,7 +18,7 @@ import pytest
 
 from psph.errors import InputError
 from psph.io.diagnostics import read_diagnostics
-from psph.io.restart import (RESTORED_FIELDS, journal_path, load_restart, recover_snapshot_file)
+from psph.io.restart import RESTORED_FIELDS, load_restart
 from psph.io.snapshots import list_steps, read_snapshot
 from psph.parallel import Comm
 from psph.scene import load_scene
@@ -220,71 +220,28 @@ def test_restart_with_a_different_scene_is_refused(box):
         run(box[1], out, ["particles.dx=0.025"], restart=True)
 
 
-# ---------------------------------------------------------------- crash-safe appends
+# ---------------------------------------------------------------- crash-safe writes
+# (killing the writer at random moments: tests/test_faults.py)
 
-CRASHING_WRITER = textwrap.dedent("""\
-    import os, sys
-    import numpy as np
-    from psph.io import restart
-    path, crash_after = sys.argv[1], int(sys.argv[2])
-    n = 5000
-    fields = {k: np.linspace(0.0, 1.0, n) + i for i, k in enumerate(("x", "y", "vx", "vy", "T"))}
-    fields["id"] = np.arange(n)
-    writer = restart.SafeSnapshotWriter(path, None, 'name = "crash"', "test")
-    writer.write(0, 0.0, 0, fields)
-    writer.write(1, 1.0, 10, fields)
-    print("two steps written", flush=True)
-    sys.stdout.flush()
-    with open(path + ".before", "wb") as copy, open(path, "rb") as f:
-        copy.write(f.read())
-    # die in the middle of the third append, after `crash_after` overwrites of old bytes:
-    # that is when HDF5 rewrites the file's metadata in place
-    original = restart._JournaledFile.write
-    count = [0]
-    def write(self, data):
-        position = self.tell()
-        result = original(self, data)
-        if position < self._journal.old_size:
-            count[0] += 1
-            if count[0] >= crash_after:
-                os._exit(9)
-        return result
-    restart._JournaledFile.write = write
-    writer.write(2, 2.0, 20, fields)
-    print("not interrupted", flush=True)
-    """)
+def test_what_a_killed_write_leaves_is_ignored_by_reading_and_by_restart(box):
+    """A write killed part-way leaves only temporary files; the index still names complete steps."""
+    base, scene = box
+    out = stopped_copy(box, "leftovers")
+    (out / "snapshots.d" / ".step-000003.h5.tmp").write_bytes(b"\x89HDF half a step")
+    (out / ".snapshots.h5.tmp").write_bytes(b"half an index")
+    assert [s[0] for s in list_steps(out / "snapshots.h5")] == [0, 1, 2]
+    run(scene, out, restart=True)
+    assert_same_final_state(base / "full", out)
+    assert not (out / "snapshots.d" / ".step-000003.h5.tmp").exists()
 
 
-@pytest.mark.parametrize("crash_after", [1, 3])
-def test_a_write_killed_while_rewriting_metadata_is_undone(tmp_path, crash_after):
-    script = tmp_path / "writer.py"
-    script.write_text(CRASHING_WRITER)
-    h5 = tmp_path / "snapshots.h5"
-    result = subprocess.run([sys.executable, str(script), str(h5), str(crash_after)], env=env(),
-                            capture_output=True, text=True, timeout=120)
-    assert "two steps written" in result.stdout, result.stderr
-    if result.returncode == 0:   # HDF5 rewrote fewer old bytes than that: nothing to undo
-        assert "not interrupted" in result.stdout
-        return
-    assert result.returncode == 9, result.stderr
-    assert os.path.exists(journal_path(h5))
-    assert recover_snapshot_file(h5)
-    assert not os.path.exists(journal_path(h5))
-    # exactly the file as it was before the interrupted append, so it opens with both steps
-    assert h5.read_bytes() == (tmp_path / "snapshots.h5.before").read_bytes()
-    assert [s[0] for s in list_steps(h5) if s[3]] == [0, 1]
-    fields, attrs = read_snapshot(h5)
-    assert attrs["index"] == 1 and np.array_equal(fields["id"], np.arange(5000))
-
-
-def test_a_stale_journal_does_not_touch_a_new_file(tmp_path):
-    from psph.io.restart import SafeSnapshotWriter
-    h5 = tmp_path / "snapshots.h5"
-    writer = SafeSnapshotWriter(h5, None, 'name = "x"', "test")
-    writer.write(0, 0.0, 0, {"id": np.arange(10), "x": np.zeros(10)})
-    Path(journal_path(h5)).write_bytes(b"PSPH-UNDO-1\n" + b"\0" * 24)  # left by some other file
-    assert not recover_snapshot_file(h5)
-    assert read_snapshot(h5)[1]["index"] == 0
+def test_a_moved_run_directory_restarts(box, tmp_path):
+    base, scene = box
+    out = stopped_copy(box, "to-move")
+    moved = tmp_path / "elsewhere"
+    shutil.move(str(out), str(moved))
+    run(scene, moved, restart=True)
+    assert_same_final_state(base / "full", moved)
 
 
 # ---------------------------------------------------------------- XDMF index

@@ -131,7 +131,7 @@ class SafeSnapshotWriter(SnapshotWriter):
         index = max(self.steps)
         return f"the last complete snapshot is {step_name(index)} (t = {self.steps[index]:.6g} s) in {self.path}"
 
-    def _failure(self, exc, what):
+    def output_error(self, exc, what):
         directory = os.path.dirname(os.path.abspath(self.path))
         cause = "the disk is full" if is_disk_full(exc) else f"cannot write ({exc})"
         return OutputError(f"{directory}: {cause} while writing {what}; {self.last_complete()}; free space "
@@ -150,7 +150,7 @@ class SafeSnapshotWriter(SnapshotWriter):
         try:
             self._write_index()
         except OSError as exc:
-            raise self._failure(exc, self.path) from exc
+            raise self.output_error(exc, self.path) from exc
 
     def _adopt_hard_groups(self):
         """A file written by an older psph holds its steps as groups: copy them to step files once."""
@@ -194,4 +194,4 @@ class SafeSnapshotWriter(SnapshotWriter):
                 self.steps = kept
                 raise
         except OSError as exc:
-            raise self._failure(exc, f"{step_name(index)} (t = {time:.6g} s)") from exc
+            raise self.output_error(exc, f"{step_name(index)} (t = {time:.6g} s)") from exc
