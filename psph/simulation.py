@@ -230,11 +230,11 @@ class Simulation:
         end = float(end_time if end_time is not None else scene["time"]["end"])
         interval = float(scene["time"]["output_interval"])
         max_steps = int(scene["time"].get("max_steps", 0) or 0)
-        if self.restart is not None and end <= self.restart.time * (1 + 1e-12):
-            raise PsphError(f"time.end: {end:g} s is not after t = {self.restart.time:.6g} s, where the run in "
-                            f"{self.out_dir} stopped ({step_name(self.restart.index)}); give a later --end-time")
         status, message, observers = "error", "", []
         try:
+            if self.restart is not None and end <= self.restart.time * (1 + 1e-12):
+                raise PsphError(f"time.end: {end:g} s is not after t = {self.restart.time:.6g} s, where the run "
+                                f"in {self.out_dir} stopped ({step_name(self.restart.index)}); give a later --end-time")
             with StopOnSignal(s):
                 if self.settle_pipeline is not None:
                     bar = self._progress(self.settle_plan["time"], f"{scene['name']} settling")

@@ -195,11 +195,10 @@ KILLED_WRITER = textwrap.dedent("""\
     import os, random, sys
     import numpy as np
     import h5py
-    from psph.io import safe_snapshots
     from psph.io.safe_snapshots import SafeSnapshotWriter, step_indices
     path, seed = sys.argv[1], int(sys.argv[2])
     rng = random.Random(seed)
-    if seed % 2:   # die inside the writer: at a random HDF5 flush or rename
+    if seed % 2:   # die inside the writer: at a random HDF5 flush, write to the disk or rename
         calls, fatal = [0], rng.randrange(1, 12)
         def dying(original):
             def call(*args, **kwargs):
@@ -209,7 +208,7 @@ KILLED_WRITER = textwrap.dedent("""\
                 return original(*args, **kwargs)
             return call
         h5py.File.flush = dying(h5py.File.flush)
-        safe_snapshots.os.replace = dying(os.replace)
+        os.replace, os.write = dying(os.replace), dying(os.write)
     done = step_indices(path) if os.path.exists(path) else {}
     writer = SafeSnapshotWriter(path, None, 'name = "kill"', "test", resume_after=max(done) if done else None)
     n = 20000
@@ -304,9 +303,14 @@ def test_an_injected_disk_full_names_the_last_complete_snapshot(tmp_path, monkey
     writer.write(0, 0.0, 0, fields)
     writer.write(1, 0.5, 7, fields)
 
-    def full(*args, **kwargs):
-        raise OSError(errno.ENOSPC, "No space left on device")
-    monkeypatch.setattr(safe_snapshots.h5py, "File", full)
+    class FullDisk:   # os, but every write finds the disk full
+        def __getattr__(self, name):
+            return getattr(os, name)
+
+        @staticmethod
+        def write(fd, data):
+            raise OSError(errno.ENOSPC, "No space left on device")
+    monkeypatch.setattr(safe_snapshots, "os", FullDisk())
     with pytest.raises(OutputError, match=r"the disk is full while writing Step#2 \(t = 1 s\); the last complete "
                                           r"snapshot is Step#1 \(t = 0.5 s\)"):
         writer.write(2, 1.0, 9, fields)

@@ -53,13 +53,24 @@ def fsync_path(path, directory=False):
 
 
 def write_atomically(path, fill):
-    """Write the HDF5 file ``path`` through ``fill(h5file)`` under a temporary name, sync it and
-    rename it into place: readers see the old file or the new one, never a part."""
+    """Write the HDF5 file ``path`` through ``fill(h5file)``: built in memory, then written under a
+    temporary name, synced and renamed, so readers see the old file or the new one, never a part.
+    HDF5 never touches the disk itself: a full disk is a plain OSError from os.write, after which
+    nothing of HDF5's is left half-open."""
+    with h5py.File(os.path.basename(path), "w", driver="core", backing_store=False) as f:
+        fill(f)
+        f.flush()
+        image = f.id.get_file_image()
     temporary = os.path.join(os.path.dirname(path) or ".", "." + os.path.basename(path) + ".tmp")
     try:
-        with h5py.File(temporary, "w") as f:
-            fill(f)
-        fsync_path(temporary)
+        fd = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        try:
+            view = memoryview(image)
+            while view:
+                view = view[os.write(fd, view):]
+            os.fsync(fd)
+        finally:
+            os.close(fd)
         os.replace(temporary, path)
     except BaseException:
         try:
