@@ -139,7 +139,7 @@ def main(argv=None):
             return launch.rerun(ranks, argv)
         return COMMAND_FUNCS[args.command](args, comm)
     except Interrupted as e:
-        again = f"; continue with: {_continue_command(args, e.out)}" if e.out else ""
+        again = f"; continue with: {_continue_command(args, e.out)}" if e.out and args.command == "case" else ""
         _say(comm, f"psph: {e}{again}")
         return 128 + e.signal_number
     except BlowUp as e:

@@ -49,13 +49,10 @@ class Simulation:
     def __init__(self, scene, comm, out_dir=None, progress=False, restart=None, settle=True, overwrite=False):
         self.scene, self.comm, self.out_dir, self.restart = scene, comm, out_dir, restart
         self.progress = progress and comm.rank == 0
+        self._build(scene, comm, restart, settle)
+        # claimed once the scene proved buildable: bad input leaves no directory behind
         self.run_dir = RunDirectory(out_dir, comm, resume=restart is not None, overwrite=overwrite) \
             if out_dir else None
-        try:
-            self._build(scene, comm, restart, settle)
-        except BaseException:
-            self.close()
-            raise
 
     def _build(self, scene, comm, restart, settle):
         geo = geometry(scene)
