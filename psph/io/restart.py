@@ -207,6 +207,8 @@ def check_scene(point: RestartPoint, scene: dict) -> None:
 def _shown(value) -> str:
     if value is None:
         return "unset"
+    if isinstance(value, float):
+        return f"{value:g}" if float(f"{value:g}") == value else repr(value)
     from psph.scene.tomlio import value_text
     try:
         return value_text(value)
