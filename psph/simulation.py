@@ -384,13 +384,13 @@ class StopOnSignal:
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
     PATIENCE = 3.0   # s: a terminal and mpiexec may both deliver one Ctrl-C
 
-    def __init__(self, state):
-        self.state = state
+    def __init__(self, state, clock=time.monotonic):
+        self.state, self.clock = state, clock
         self.previous = {}
         self.first = None
 
     def _handle(self, signum, frame):
-        now = time.monotonic()
+        now = self.clock()
         if signum == signal.SIGINT and self.first is not None and now - self.first > self.PATIENCE:
             raise KeyboardInterrupt
         self.first = now if self.first is None else self.first

@@ -145,6 +145,19 @@ def test_ctrl_c_before_the_steps_ends_both_ranks(box, tmp_path):
     assert proc.returncode != 0
 
 
+def test_a_second_ctrl_c_a_while_after_the_first_stops_at_once():
+    from types import SimpleNamespace
+    from psph.simulation import StopOnSignal
+    state = SimpleNamespace(stop_requested=0)
+    clock = iter([100.0, 101.0, 104.5])
+    stopper = StopOnSignal(state, clock=lambda: next(clock))
+    stopper._handle(signal.SIGINT, None)
+    assert state.stop_requested == signal.SIGINT        # a request, agreed at the next step
+    stopper._handle(signal.SIGINT, None)                # the same Ctrl-C from the terminal and mpiexec
+    with pytest.raises(KeyboardInterrupt):              # a second one, later: now
+        stopper._handle(signal.SIGINT, None)
+
+
 # ---------------------------------------------------------------- one run per output directory
 
 def test_a_second_run_into_a_busy_directory_is_refused(box, tmp_path):
