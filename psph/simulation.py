@@ -40,13 +40,13 @@ from psph import timestep
 class Simulation:
     """One run of a scene on ``comm``'s ranks.
 
-    out_dir: where output goes (claimed for the run, psph.io.rundir: overwrite=True replaces a
-    run already there); restart: a psph.io.restart.RestartPoint to continue from (None: start at
+    out_dir: where output goes (claimed for the run, psph.io.rundir; overwrite=False refuses a
+    directory that holds a run already, as the command line does without --overwrite); restart: a psph.io.restart.RestartPoint to continue from (None: start at
     t = 0); settle=False: leave out the settling phase (initial.settle_time; psph check shows
     its estimate, settle_plan, and the unsettled state's limits).
     """
 
-    def __init__(self, scene, comm, out_dir=None, progress=False, restart=None, settle=True, overwrite=False):
+    def __init__(self, scene, comm, out_dir=None, progress=False, restart=None, settle=True, overwrite=True):
         self.scene, self.comm, self.out_dir, self.restart = scene, comm, out_dir, restart
         self.progress = progress and comm.rank == 0
         self._build(scene, comm, restart, settle)

@@ -183,7 +183,7 @@ def run_one(index, setting, case, keys, overrides, end_time, comm, out_dir):
     from psph.simulation import Simulation
     scene = load_scene_with(case, overrides, setting, keys, end_time)
     run_dir = os.path.join(out_dir, "runs", setting.tag())
-    sim = Simulation(scene, comm, out_dir=run_dir, overwrite=True)   # a study re-made replaces its runs
+    sim = Simulation(scene, comm, out_dir=run_dir)
     found = find_reference(scene, build_layout(scene))       # the Simulation keeps only its strip
     T_lo, T_hi = sim.layout.T_range                          # fixed walls and bodies bound T too
     status = "ok"

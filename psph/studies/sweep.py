@@ -161,7 +161,7 @@ def panel_title(scene, key, value) -> str:
 def run_variant(scene, comm, out_dir, progress=False) -> dict:
     """One ordinary run; a blow-up is recorded, not raised (its last good snapshot is kept)."""
     from psph.simulation import Simulation
-    sim = Simulation(scene, comm, out_dir=out_dir, progress=progress, overwrite=True)  # re-made runs replace theirs
+    sim = Simulation(scene, comm, out_dir=out_dir, progress=progress)
     status, message = "ok", ""
     try:
         sim.run()
