@@ -399,6 +399,8 @@ def test_settling_is_announced_shown_and_counted_in_check(tmp_path):
     check = psph("check", "heated-box", "--set", "initial.settle_time=2", "--set", "particles.dx=0.05")
     assert check.returncode == 0, check.stderr
     assert note[0].split(" at dt")[0] in check.stdout   # the same estimate
+    skipped = psph("check", "heated-box", "--set", "initial.settle_time=0", "--set", "particles.dx=0.05")
+    assert skipped.returncode == 0 and "settling:" not in skipped.stdout, skipped.stderr
 
 
 def test_the_bar_redraws_in_a_terminal(box, tmp_path):
