@@ -20,7 +20,7 @@ import xml.etree.ElementTree as ET
 import h5py
 import numpy as np
 
-from psph.io.snapshots import _open_for_reading, _steps_in, step_name
+from psph.io.snapshots import open_for_reading, steps_in, step_name
 
 _NUMBER_TYPES = {"f": "Float", "i": "Int", "u": "UInt"}
 
@@ -56,14 +56,20 @@ def _relative(path, start_file) -> str:
 
 def _write_points(h5file, steps, h5path, points_file):
     """One virtual dataset ``/Step#K/xy`` (N x 2) per step, columns from ``h5path``'s x and y."""
-    source = _relative(h5path, points_file)
     temporary = points_file + ".tmp"
     with h5py.File(temporary, "w") as out:
         for group_name in steps:
             x, y = h5file[group_name]["x"], h5file[group_name]["y"]
+            # a virtual source cannot pass through an external link: name the step's own file
+            link = h5file.get(group_name, getlink=True)
+            if isinstance(link, h5py.ExternalLink):
+                target = os.path.join(os.path.dirname(os.path.abspath(h5path)), link.filename)
+                source, group_path = _relative(target, points_file), link.path.rstrip("/")
+            else:
+                source, group_path = _relative(h5path, points_file), f"/{group_name}"
             layout = h5py.VirtualLayout(shape=(x.shape[0], 2), dtype=x.dtype)
-            layout[:, 0] = h5py.VirtualSource(source, f"/{group_name}/x", shape=x.shape, dtype=x.dtype)
-            layout[:, 1] = h5py.VirtualSource(source, f"/{group_name}/y", shape=y.shape, dtype=y.dtype)
+            layout[:, 0] = h5py.VirtualSource(source, f"{group_path}/x", shape=x.shape, dtype=x.dtype)
+            layout[:, 1] = h5py.VirtualSource(source, f"{group_path}/y", shape=y.shape, dtype=y.dtype)
             out.create_virtual_dataset(f"{group_name}/xy", layout)
     os.replace(temporary, points_file)
 
@@ -86,8 +92,8 @@ def write_xdmf(h5path, xdmf_path) -> str:
         domain, "Grid", Name="particles", GridType="Collection", CollectionType="Temporal"
     )
     written = []
-    with _open_for_reading(h5path) as f:
-        for index, time, _step, complete in _steps_in(f):
+    with open_for_reading(h5path) as f:
+        for index, time, _step, complete in steps_in(f):
             if not complete:
                 continue
             group_name = step_name(index)
