@@ -5,7 +5,7 @@ import sys
 
 from psph.errors import BlowUp, Interrupted, PsphError
 
-COMMANDS = ("case", "list", "check", "plot", "bench", "study", "sweep", "compare-eos", "dtconst", "measure")
+COMMANDS = ("case", "list", "check", "plot", "bench", "study", "sweep", "compare-eos", "dtconst", "measure", "plan")
 EXIT_INPUT, EXIT_BLOWUP, EXIT_CRASH = 2, 3, 1
 # Largest eq. (4) constant measured stable (tests/stability): leapfrog with motion off is
 # forward Euler in U, stable up to ~0.353 for the cubic kernel at h/dx = 1.3 (the paper: 0.5).
@@ -60,6 +60,27 @@ def parser(prog="psph"):
                    help="simulated end time in s (default: time.end, cut to the reference's limit)")
     p.add_argument("--out", help="output directory (default out/study-<scene name>)")
     p.add_argument("--np", type=int, default=1, help="ranks for every run (re-runs the study under mpiexec)")
+    p = sub.add_parser("plan", help="the cheapest setting predicted to reach an accuracy, with its cost",
+                       description="Run a small ladder of coarse settings (or read a study.csv), fit error = C dx^p "
+                       "(or Richardson-extrapolate a scalar measure where no reference exists) and print the "
+                       "cheapest dx, kernel and dt-safety predicted to reach --target, with particles, steps, wall "
+                       "time on the ranks it runs on, memory and snapshot disk (psph.studies.plan).")
+    _add_scene_args(p)
+    p.add_argument("--target", required=True, help="the error to reach: in the error's units (0.05), or with %% "
+                   "in percent of the reference scale (1%%)")
+    p.add_argument("--measure", help="what the target is for: max, l2, centre-line (scenes with a reference), "
+                   "nusselt, velocity (the cavity), T-max, T-mean, speed-max (any scene, by Richardson extrapolation)")
+    p.add_argument("--dx", help="ladder spacings, comma-separated (default: 2, 1.6, 1.25 times the scene's dx)")
+    p.add_argument("--kernel", help="ladder kernels, comma-separated (default: the scene's)")
+    p.add_argument("--dt-safety", help="ladder time-step safety constants, comma-separated (as in study)")
+    p.add_argument("--from-study", metavar="CSV", help="take the ladder from this study.csv instead of running it")
+    p.add_argument("--end-time", type=float, help="simulated end time in s (default as in study)")
+    p.add_argument("--budget", help="wall-time budget, e.g. 90s, 30m, 2h (default: none)")
+    p.add_argument("--efficiency", type=float, help="parallel efficiency assumed when a --from-study ladder was "
+                   "timed on other ranks than --np (default 0.9)")
+    p.add_argument("--verify", action="store_true", help="run the planned setting and report error and wall time")
+    p.add_argument("--out", help="output directory (default out/plan-<scene name>)")
+    p.add_argument("--np", type=int, default=1, help="ranks for the ladder, the prediction and --verify")
     p = sub.add_parser("sweep", help="run a scene once per value of one key and draw the runs side by side",
                        description="Run SCENE once per value of one key (the sweep axis), each into "
                        "OUT/<key>-<value>/, then draw OUT/sweep.png (last snapshots on one colour scale, titled "
@@ -302,4 +323,5 @@ def _study_command(module, function):
 COMMAND_FUNCS = {"case": cmd_case, "list": cmd_list, "check": cmd_check, "plot": cmd_plot,
                  "bench": _study_command("bench", "run_bench"), "study": _study_command("study", "run_study"),
                  "sweep": _study_command("sweep", "run_sweep"), "compare-eos": _study_command("compare", "run_compare"),
-                 "dtconst": _study_command("dtconst", "run_dtconst"), "measure": _study_command("measures", "run_measure")}
+                 "dtconst": _study_command("dtconst", "run_dtconst"), "measure": _study_command("measures", "run_measure"),
+                 "plan": _study_command("plan", "run_plan")}
