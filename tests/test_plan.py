@@ -13,6 +13,7 @@ from psph.cli import main
 from psph.errors import PsphError
 from psph.studies import plan
 from psph.studies import references as refs
+from test_study import PLATE_TOML
 
 ROOT = Path(__file__).resolve().parents[1]
 SOLID_LY = 0.10204615384615384           # solid-conduction's height: 22 of its own spacings
@@ -142,31 +143,6 @@ def test_unreachable_targets_get_one_clear_answer(tmp_path, capsys):
     assert "the budget buys" in answers[0]
 
 
-PLATE_TOML = """
-name = "plan-plate"
-[domain]
-size = [0.1, 0.1]
-[material]
-rho0 = 1000.0
-cp = 460.0
-kappa = 52.0
-[initial]
-T = 80.0
-[walls]
-left = { type = "fixed", T = 40.0 }
-right = { type = "fixed", T = 40.0 }
-bottom = { type = "fixed", T = 40.0 }
-top = { type = "fixed", T = 40.0 }
-[eos]
-law = "morris"
-c0 = 1.0
-[physics]
-motion = false
-[time]
-end = 10.0
-"""
-
-
 def test_plan_richardson_extrapolates_a_scalar_to_the_exact_value(tmp_path, capsys):
     """Max T of a plate cooled from its edges: Richardson through 10, 12, 14 cells extrapolates to within
     0.2 C of the Fourier series' centre value at t = 10 s (46.96 C; the finest run is 0.31 C off
@@ -174,7 +150,7 @@ def test_plan_richardson_extrapolates_a_scalar_to_the_exact_value(tmp_path, caps
     scene = tmp_path / "plate.toml"
     scene.write_text(PLATE_TOML)
     rc, text, err = run_plan(capsys, scene, "--measure", "T-max", "--dx", "0.01,0.008333333333333333,0.007142857142857143",
-                             "--target", "0.1", "--out", tmp_path / "p")
+                             "--end-time", "10", "--target", "0.1", "--out", tmp_path / "p")
     assert rc == 0, err
     (group,) = json.loads((tmp_path / "p" / "plan.json").read_text())["groups"]
     exact = float(refs.plate_series(np.array([0.05]), np.array([0.05]), 10.0, 0.1, 0.1, 80.0, 40.0, 52 / 460e3)[0])
@@ -197,7 +173,8 @@ def test_plan_bad_options(capsys):
 SMALLER = {
     "solid-conduction": {"--dx": solid_dx(22, 28, 33), "--target": ("0.02", "0.015")},
     "poiseuille": {"--dx": "1e-4,8.333333333333333e-05,7.142857142857143e-05", "--target": ("1.5%", "1.2%")},
-    "cavity": {"--dx": "0.125,0.1,0.08333333333333333", "--end-time": "0.02", "--target": ("60%", "50%")},
+    "cavity": {"--dx": "0.1,0.08333333333333333,0.07142857142857142", "--end-time": "0.01",
+               "--target": ("60%", "60%", "55%")},
 }
 
 
@@ -211,7 +188,7 @@ def readme_plan_commands():
 def test_readme_plan_commands_run_with_smaller_arguments(tmp_path, capsys):
     commands = readme_plan_commands()
     scenes = [c[0] for c in commands]
-    assert {"solid-conduction", "poiseuille", "cavity"} <= set(scenes) and all(scenes.count(s) == 2 for s in set(scenes))
+    assert {"solid-conduction", "poiseuille", "cavity"} <= set(scenes) and all(scenes.count(s) >= 2 for s in set(scenes))
     outs, seen = {}, {}
     for args in commands:
         scene = args[0]

@@ -493,9 +493,7 @@ def run_plan(args, comm):
         rows = comm.bcast(rows if comm.rank == 0 else None)
 
     result = plan_from_rows(args, comm, base, keys, rows, measure, target_value, percent, budget, efficiency,
-                            end_time, ladder_ranks, runs_dir, load, say)
-    if result is None:
-        return 0
+                            end_time, ladder_ranks, runs_dir, load)
     chosen = result.get("plan")
     if args.verify and chosen is not None:
         result["verify"] = verify(args, comm, keys, overrides, end_time, out, chosen, measure, result, say)
@@ -509,7 +507,9 @@ def run_plan(args, comm):
 
 
 def plan_from_rows(args, comm, base, keys, rows, measure, target_value, percent, budget, efficiency, end_time,
-                   ladder_ranks, runs_dir, load, say):
+                   ladder_ranks, runs_dir, load):
+    """The error model of each (kernel, dt-safety) group, its planned setting and bill, and the cheapest
+    within the budget (reported on rank 0); every rank computes the same from the same rows."""
     ranks = comm.size
     ok = [r for r in rows if r["status"] == "ok" and math.isfinite(r.get(measure.column, math.nan))]
     if not ok:
@@ -551,7 +551,7 @@ def plan_from_rows(args, comm, base, keys, rows, measure, target_value, percent,
                      order_se=model.se_p, points=len(points), target=target, extrapolated=model.extrapolated,
                      scale=scale if percent else None,
                      ladder=[dict(dx=r["dx"], particles=r["particles"], steps=r["steps"], wall_s=r["wall_s"],
-                                  error=ladder_errors[r["dx"]]) for r in sorted(grp, key=lambda r: -r["dx"])])
+                                  error=ladder_errors.get(r["dx"], math.nan)) for r in sorted(grp, key=lambda r: -r["dx"])])
         if model.p <= 0:
             entry["unreachable"] = (f"the error does not fall as dx falls (observed order {model.p:.2f}): "
                                     f"no spacing reaches it with {kernel}, dt-safety {safety:g}")
