@@ -75,7 +75,7 @@ class Simulation:
         self.settle_log = self.settle_plan = self.settle_pipeline = None
         self.outputs = 0                    # index of the next output
         self.last_row = None
-        self.steps_run, self.wall_seconds = 0, 0.0
+        self.steps_run, self.wall_seconds, self.cpu_seconds = 0, 0.0, 0.0
         self.counts = {KIND_NAMES[k]: lay.count(k) for k in (FLUID, WALL, BODY)}
         self.n_total = lay.n_total
         if restart is None:
@@ -242,11 +242,12 @@ class Simulation:
                         if bar:
                             bar.finished(self, "", "")
                 observers = self.observers(end)
-                wall0, steps0 = time.perf_counter(), s.step
+                wall0, cpu0, steps0 = time.perf_counter(), time.process_time(), s.step
                 try:
                     self._advance(end, interval, max_steps, observers)
                 finally:
                     self.wall_seconds = time.perf_counter() - wall0
+                    self.cpu_seconds = time.process_time() - cpu0     # this rank's: below wall on a shared core
                     self.steps_run = s.step - steps0
             status = "ok"
         except (BlowUp, Interrupted) as e:  # detected through the global reduce: every rank is here together

@@ -84,11 +84,11 @@ def test_targets_and_budgets_parse():
         plan.parse_duration("2 weeks")
 
 
-def test_wall_model_separates_per_step_and_per_particle_costs():
-    rows = [dict(steps=s, particles=n, wall_s=s * (2e-4 + 3e-7 * n), status="ok")
-            for s, n in ((400, 1000), (900, 3000), (1600, 8000))]
-    a, b = plan.fit_wall_model(rows)
-    assert a == pytest.approx(2e-4, rel=1e-9) and b == pytest.approx(3e-7, rel=1e-9)
+def test_cost_rate_is_that_of_the_largest_ladder_run():
+    rows = [dict(steps=s, particles=n, wall_s=s * (2e-4 + 3e-7 * n), cpu_s=1e-7 * s * n, status=st)
+            for s, n, st in ((400, 1000, "ok"), (1600, 8000, "ok"), (900, 3000, "ok"), (9000, 9000, "blow-up"))]
+    assert plan.particle_step_rate(rows) == pytest.approx(2e-4 / 8000 + 3e-7)
+    assert plan.particle_step_rate(rows, "cpu_s") == pytest.approx(1e-7)
 
 
 # ------------------------------------------------------------------ the command
@@ -174,7 +174,7 @@ SMALLER = {
     "solid-conduction": {"--dx": solid_dx(22, 28, 33), "--target": ("0.02", "0.015")},
     "poiseuille": {"--dx": "1e-4,8.333333333333333e-05,7.142857142857143e-05", "--target": ("1.5%", "1.2%")},
     "cavity": {"--dx": "0.1,0.08333333333333333,0.07142857142857142", "--end-time": "0.01",
-               "--target": ("60%", "60%", "55%")},
+               "--target": ("60%", "55%")},
 }
 
 
@@ -182,13 +182,13 @@ def readme_plan_commands():
     text = (ROOT / "README.md").read_text()
     blocks = re.findall(r"```bash\n(.*?)```", text, flags=re.S)
     lines = [line for b in blocks for line in b.replace("\\\n", " ").splitlines()]
-    return [shlex.split(line)[3:] for line in lines if line.startswith("python -m psph plan ")]
+    return [shlex.split(line)[4:] for line in lines if line.startswith("python -m psph plan ")]
 
 
 def test_readme_plan_commands_run_with_smaller_arguments(tmp_path, capsys):
     commands = readme_plan_commands()
     scenes = [c[0] for c in commands]
-    assert {"solid-conduction", "poiseuille", "cavity"} <= set(scenes) and all(scenes.count(s) >= 2 for s in set(scenes))
+    assert {"solid-conduction", "poiseuille", "cavity"} <= set(scenes) and all(scenes.count(s) == 2 for s in set(scenes))
     outs, seen = {}, {}
     for args in commands:
         scene = args[0]

@@ -13,9 +13,10 @@ A small ladder of coarse settings (dx x kernel x dt-safety, run as `study` runs 
 The planned spacing is dx = L / n with L the shorter side of the domain and n the fewest whole cells
 whose predicted error, at the upper edge of the fit's 68 % confidence band, is within the target. Its cost:
 particles from the layout, steps from the time-step limits at the start (as `check` computes them)
-times the ladder's measured ratio of steps taken to that estimate, wall time from the ladder's own
-runs fitted as wall = steps (a + b particles) (a per-step overhead plus a cost per particle-step),
-memory per rank from this process's baseline plus the benchmark's measured bytes per particle, and
+times the ladder's measured ratio of steps taken to that estimate, wall time as particles x steps
+times the wall time per particle-step of the ladder's run with the most particle-steps (its CPU time
+per particle-step gives the wall time on cores nothing else runs on; the per-step overhead of a
+small ladder puts both on the safe side when the plan is much larger), memory per rank from this process's baseline plus the benchmark's measured bytes per particle, and
 snapshot disk from the ladder's measured bytes per particle per snapshot. The ladder runs on the
 ranks the plan runs on (--np N), so its rates are N-rank rates; a --from-study ladder timed on other
 ranks is scaled by --efficiency (an assumption, printed). --budget caps the wall time: past it the
@@ -55,6 +56,7 @@ BYTES_PER_PARTICLE = 300.0
 DEFAULT_LADDER = (2.0, 1.6, 1.25)   # ladder spacings, times the scene's dx, when --dx is not given
 ASSUMED_EFFICIENCY = 0.9            # N-rank efficiency assumed when the ladder ran on other ranks
 MAX_CELLS = 1 << 16                 # the search for a spacing stops here (a 4-billion particle run)
+SHORT_RUN = 1.0                     # s: ladder runs shorter than this time the cost poorly
 BUILD_LIMIT = 3_000_000             # above this many particles the steps are scaled, not computed
 
 
@@ -296,40 +298,34 @@ def load_load():
 # --------------------------------------------------------------------------- cost
 @dataclass
 class CostModel:
-    per_step: float            # s per step (overhead that does not grow with the particles)
-    per_particle_step: float   # s per particle-step
+    per_particle_step: float   # wall s per particle-step, of the ladder's largest run
     ladder_ranks: int
     ranks: int
     efficiency: float          # applied when ranks != ladder_ranks
     steps_ratio: float         # measured steps / the check estimate, from the ladder
     bytes_per_particle_snapshot: float
     baseline_mb: float
+    cpu_per_particle_step: float = math.nan   # the same in CPU s of one rank (nan: not in the ladder)
+
+    def _scaled(self, rate, particles, steps):
+        t = rate * steps * particles
+        if self.ranks != self.ladder_ranks:
+            t *= self.ladder_ranks / (self.ranks * self.efficiency)
+        return t
 
     def wall(self, particles, steps):
-        w = steps * (self.per_step + self.per_particle_step * particles)
-        if self.ranks != self.ladder_ranks:
-            w *= self.ladder_ranks / (self.ranks * self.efficiency)
-        return w
+        return self._scaled(self.per_particle_step, particles, steps)
+
+    def cpu_time(self, particles, steps):
+        """CPU seconds of one rank: the wall time on cores nothing else runs on."""
+        return self._scaled(self.cpu_per_particle_step, particles, steps)
 
 
-def fit_wall_model(rows):
-    """wall = steps (a + b particles) with a, b >= 0, least squares on relative residuals (when the
-    unconstrained fit makes one part negative, the other alone is fitted)."""
-    pts = [(r["steps"], r["particles"], r["wall_s"]) for r in rows if r["status"] == "ok" and r["wall_s"] > 0]
-    s, n, w = (np.array(v, dtype=float) for v in zip(*pts))
-    A = np.column_stack([s / w, s * n / w])
-    one = np.ones(len(w))
-    if len(pts) >= 2 and np.ptp(n) > 0:
-        (a, b), *_ = np.linalg.lstsq(A, one, rcond=None)
-        if a >= 0 and b >= 0:
-            return float(a), float(b)
-    # one part alone: the better of the two in relative residual
-    fits = []
-    for col in (0, 1):
-        c = float(A[:, col] @ one / (A[:, col] @ A[:, col]))
-        fits.append((float(np.sum((A[:, col] * c - one) ** 2)), col, c))
-    _, col, c = min(fits)
-    return (c, 0.0) if col == 0 else (0.0, c)
+def particle_step_rate(rows, key="wall_s"):
+    """Seconds (column `key`) per particle-step of the run with the most particle-steps: the one closest
+    to the planned setting, and the least affected by per-step overhead and start-up."""
+    big = max((r for r in rows if r["status"] == "ok"), key=lambda r: r["steps"] * r["particles"])
+    return float(big[key]) / max(1, big["steps"] * big["particles"])
 
 
 def check_dt(scene):
@@ -382,6 +378,7 @@ class Planner:
         disk = total * snapshots * self.cost.bytes_per_particle_snapshot
         return dict(dx=setting.dx, kernel=setting.kernel, dt_safety=setting.safety, particles=total,
                     fluid_particles=fluid, limit=name, dt=dt, dt_computed=computed, steps=steps, wall_s=wall,
+                    cpu_s=self.cost.cpu_time(total, steps),
                     ranks=ranks, memory_mb_per_rank=memory, snapshots=snapshots, disk_bytes=disk)
 
 
@@ -515,10 +512,11 @@ def plan_from_rows(args, comm, base, keys, rows, measure, target_value, percent,
     if not ok:
         raise PsphError(f"the ladder has no finished run with a {measure.name} value: every run "
                         f"{'/'.join(sorted({r['status'] for r in rows}))}")
-    a, b = fit_wall_model(ok)
     finest = min(ok, key=lambda r: r["dx"])
     L = min(float(s) for s in base["domain"]["size"])
-    cost = CostModel(a, b, ladder_ranks, ranks, efficiency, 1.0, 0.0, baseline_mb())
+    timed_cpu = all(math.isfinite(r.get("cpu_s", math.nan)) and r["cpu_s"] > 0 for r in ok)
+    cost = CostModel(particle_step_rate(ok), ladder_ranks, ranks, efficiency, 1.0, 0.0, baseline_mb(),
+                     particle_step_rate(ok, "cpu_s") if timed_cpu else math.nan)
     planner = Planner(args.scene, list(args.overrides or []), keys, end_time, cost)
     # steps: the check estimate of the finest ladder run against the steps it took
     _, _, _, dt0, _ = planner.check(study.Setting(finest["dx"], finest["kernel"], finest["dt_safety"]))
@@ -551,6 +549,7 @@ def plan_from_rows(args, comm, base, keys, rows, measure, target_value, percent,
                      order_se=model.se_p, points=len(points), target=target, extrapolated=model.extrapolated,
                      scale=scale if percent else None,
                      ladder=[dict(dx=r["dx"], particles=r["particles"], steps=r["steps"], wall_s=r["wall_s"],
+                                  cpu_s=r.get("cpu_s", math.nan),
                                   error=ladder_errors.get(r["dx"], math.nan)) for r in sorted(grp, key=lambda r: -r["dx"])])
         if model.p <= 0:
             entry["unreachable"] = (f"the error does not fall as dx falls (observed order {model.p:.2f}): "
@@ -579,7 +578,8 @@ def plan_from_rows(args, comm, base, keys, rows, measure, target_value, percent,
     result = dict(scene=base["name"], measure=measure.name, label=measure.label, units=measure.units,
                   target=args.target, percent=percent, end_time=end_time, ranks=ranks, ladder_ranks=ladder_ranks,
                   load_average=list(load), budget_s=budget if math.isfinite(budget) else None,
-                  cost=dict(per_step_s=a, per_particle_step_s=b, steps_ratio=cost.steps_ratio,
+                  cost=dict(per_particle_step_s=cost.per_particle_step, cpu_per_particle_step_s=cost.cpu_per_particle_step,
+                            steps_ratio=cost.steps_ratio,
                             efficiency=efficiency if ranks != ladder_ranks else None,
                             bytes_per_particle_snapshot=cost.bytes_per_particle_snapshot,
                             baseline_mb=cost.baseline_mb),
@@ -637,9 +637,10 @@ def report(result, measure, L, budget, cost, snapshots):
               f"{os.cpu_count()} cores")
     for e in result["groups"]:
         print(f"{e['kernel']}, dt-safety {e['dt_safety']:g}:")
-        print("      dx [m]  particles     steps   wall [s]  error")
+        print("      dx [m]  particles     steps   wall [s]    CPU [s]  error")
         for r in e["ladder"]:
-            print(f"  {r['dx']:10.5g}  {r['particles']:9d}  {r['steps']:8d}  {r['wall_s']:9.3g}  {_err(r['error'], measure, e['scale'])}")
+            print(f"  {r['dx']:10.5g}  {r['particles']:9d}  {r['steps']:8d}  {r['wall_s']:9.3g}  {r['cpu_s']:9.3g}  "
+                  f"{_err(r['error'], measure, e['scale'])}")
         if e["method"] == "Richardson":
             print(f"  Richardson extrapolation through the three finest runs (no reference for this measure): "
                   f"f* = {e['extrapolated']:.6g}{_units(measure)}, observed order {e['order']:.2f}, error estimated "
@@ -673,6 +674,10 @@ def report(result, measure, L, budget, cost, snapshots):
                      if buys else "; the budget buys none of the planned settings"))
         return
     bill = chosen["bill"]
+    longest = max(r["wall_s"] for e in result["groups"] for r in e["ladder"])
+    if longest < SHORT_RUN:
+        print(f"note: the longest ladder run took {longest:.2g} s: timings that short are mostly noise and "
+              f"start-up, so the predicted wall time is rough (a finer ladder times better)")
     print(f"plan: dx = {bill['dx']:.6g} m ({chosen['cells']} cells across {L:.4g} m), kernel {bill['kernel']}, "
           f"dt-safety {bill['dt_safety']:g}")
     sc = chosen["scale"]
@@ -685,8 +690,11 @@ def report(result, measure, L, budget, cost, snapshots):
           f"took {cost.steps_ratio:.3f} times the steps that estimate gives)")
     scaling = (f"; scaled from the ladder's {cost.ladder_ranks} rank(s) at an assumed efficiency {cost.efficiency:g} "
                f"(set --efficiency)" if cost.ranks != cost.ladder_ranks else "")
-    print(f"  predicted wall time {format_duration(bill['wall_s'])} on {bill['ranks']} rank(s) (the ladder's "
-          f"{cost.per_step:.3g} s per step + {cost.per_particle_step:.3g} s per particle-step{scaling})")
+    print(f"  predicted wall time {format_duration(bill['wall_s'])} on {bill['ranks']} rank(s) (the largest ladder "
+          f"run's {cost.per_particle_step:.3g} s per particle-step{scaling})")
+    if math.isfinite(cost.cpu_per_particle_step):
+        print(f"  predicted CPU time {format_duration(bill['cpu_s'])} per rank ({cost.cpu_per_particle_step:.3g} s per "
+              f"particle-step): the wall time on cores nothing else runs on")
     print(f"  memory about {bill['memory_mb_per_rank']:.0f} MB per rank ({cost.baseline_mb:.0f} MB baseline + "
           f"{BYTES_PER_PARTICLE:.0f} B per particle); snapshots {bill['snapshots']} x "
           f"{_bytes(bill['disk_bytes'] / bill['snapshots'])} = {_bytes(bill['disk_bytes'])} at the scene's "
@@ -719,12 +727,16 @@ def verify(args, comm, keys, overrides, end_time, out, chosen, measure, result, 
     ratio = row["wall_s"] / bill["wall_s"]
     sc = chosen["scale"]
     within = row["status"] == "ok" and error <= chosen["target"]
+    cpu_ratio = row["cpu_s"] / bill["cpu_s"]
+    cpu = (f"; CPU {format_duration(row['cpu_s'])}, predicted {format_duration(bill['cpu_s'])}: measured / "
+           f"predicted = {cpu_ratio:.2f}" if math.isfinite(cpu_ratio) else "")
     print(f"verify: {row['particles']} particles, {row['steps']} steps (predicted {bill['steps']}): "
           f"error {_err(error, measure, sc)}{' (estimated from f*)' if measure.richardson else ''}, "
           f"{'within' if within else 'NOT within'} the target {_err(chosen['target'], measure, sc)} "
           f"(predicted {_err(chosen['error'], measure, sc)}); wall {format_duration(row['wall_s'])}, predicted "
-          f"{format_duration(bill['wall_s'])}: measured / predicted = {ratio:.2f} (load average "
+          f"{format_duration(bill['wall_s'])}: measured / predicted = {ratio:.2f}{cpu} (load average "
           f"{load_start:.2f} to {load_end:.2f}); status {row['status']}")
-    return dict(error=error, within_target=within, wall_s=row["wall_s"], steps=row["steps"],
-                particles=row["particles"], wall_ratio=ratio, status=row["status"], load_average=[load_start, load_end])
+    return dict(error=error, within_target=within, wall_s=row["wall_s"], cpu_s=row["cpu_s"], steps=row["steps"],
+                particles=row["particles"], wall_ratio=ratio, cpu_ratio=cpu_ratio, status=row["status"],
+                load_average=[load_start, load_end])
 

@@ -40,7 +40,7 @@ from psph import timestep
 CAVITY_COLUMNS = ("Nu", "err_Nu", "u_max", "err_u", "v_max", "err_v")
 
 COLUMNS = ("run", "dx", "h", "kernel", "dt_safety", "end_time", "particles", "material_particles", "ranks",
-           "steps", "dt_last", "wall_s", "particle_steps_per_s", "reference", "err_max", "err_l2",
+           "steps", "dt_last", "wall_s", "cpu_s", "particle_steps_per_s", "reference", "err_max", "err_l2",
            "err_centre_line", "n_measured", "status", "pareto") + CAVITY_COLUMNS
 ERROR_MEASURES = ("err_max", "err_l2", "err_centre_line")
 CAVITY_LABELS = {"err_max": "|Nu / Nu_ref - 1|", "err_l2": "max |u_max / ref - 1|, |v_max / ref - 1|",
@@ -191,11 +191,11 @@ def run_one(index, setting, case, keys, overrides, end_time, comm, out_dir):
         sim.run()
     except BlowUp:
         status = "blow-up"   # run.json in the run's directory has the message
-    wall = float(comm.max_array([sim.wall_seconds])[0])
+    wall, cpu = (float(v) for v in comm.max_array([sim.wall_seconds, sim.cpu_seconds]))
     fields = _gather_material(sim, comm, found[1].quantity if found else "T")
     row = dict(run=index, dx=setting.dx, h=sim.layout.h, kernel=setting.kernel, dt_safety=setting.safety,
                end_time=sim.state.t, particles=sim.n_total, material_particles=sim.counts["fluid"],
-               ranks=comm.size, steps=sim.steps_run, dt_last=sim.state.dt, wall_s=wall,
+               ranks=comm.size, steps=sim.steps_run, dt_last=sim.state.dt, wall_s=wall, cpu_s=cpu,
                particle_steps_per_s=sim.n_total * sim.steps_run / max(wall, 1e-12),
                reference=found[0] if found else "", status=status, pareto="")
     for k in ERROR_MEASURES + ("n_measured",) + CAVITY_COLUMNS:
