@@ -112,7 +112,10 @@ def test_plan_solid_conduction_predicts_and_verifies(tmp_path, capsys):
     bill = chosen["bill"]
     finest = group["ladder"][-1]
     assert bill["particles"] > finest["particles"] and bill["steps"] > finest["steps"]
-    assert bill["wall_s"] > 0 and bill["disk_bytes"] > 0
+    assert bill["wall_s"] > 0 and bill["cpu_s"] > 0
+    # the snapshot files hold at least the float64 fields x, y, vx, vy, rho, p, T, U, m of each particle
+    assert result["cost"]["bytes_per_particle_snapshot"] > 9 * 8
+    assert bill["disk_bytes"] == pytest.approx(bill["particles"] * bill["snapshots"] * result["cost"]["bytes_per_particle_snapshot"])
     assert "percent of the temperature step 40 C" in text and "observed order" in text
     assert re.search(r"plan: dx = [0-9.e-]+ m \(\d+ cells across 0.102 m\), kernel cubic, dt-safety 0.25", text)
     verified = result["verify"]

@@ -595,12 +595,17 @@ def baseline_mb():
 
 
 def snapshot_bytes(runs_dir, row):
-    """Bytes per particle per snapshot of a ladder run (its snapshots.h5 over particles x snapshots)."""
+    """Bytes per particle per snapshot of a ladder run: its snapshots.h5 and the per-step files it links
+    (snapshots.d/), over particles x snapshots."""
     from psph.io.snapshots import list_steps
-    path = os.path.join(runs_dir, study.Setting(row["dx"], row["kernel"], row["dt_safety"]).tag(), "snapshots.h5")
+    run_dir = os.path.join(runs_dir, study.Setting(row["dx"], row["kernel"], row["dt_safety"]).tag())
+    path = os.path.join(run_dir, "snapshots.h5")
     try:
         count = len(list_steps(path))
-        return os.path.getsize(path) / max(1, count * row["particles"])
+        steps_dir = os.path.join(run_dir, "snapshots.d")
+        linked = [os.path.join(steps_dir, f) for f in os.listdir(steps_dir)] if os.path.isdir(steps_dir) else []
+        total = os.path.getsize(path) + sum(os.path.getsize(f) for f in linked)
+        return total / max(1, count * row["particles"])
     except (OSError, PsphError):
         return 8.0 * 12   # the snapshot fields in float64/int64 (no run to measure)
 
