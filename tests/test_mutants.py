@@ -1,0 +1,34 @@
+"""tools/mutants.toml, the list `./run mutants` runs: every mutant must still apply to the tree.
+
+A refactor that moves or rewrites a mutated line must update the mutant's anchor, or the mutant
+would silently test nothing."""
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+import mutants  # noqa: E402
+
+SPEC = mutants.load()
+
+
+@pytest.mark.parametrize("mutant", SPEC["mutant"], ids=lambda m: m["name"])
+def test_anchor_is_found_exactly_once(mutant):
+    assert mutants.anchor_count(ROOT, mutant) == 1, (
+        f"{mutant['file']}: anchor {mutant['anchor']!r} is not found exactly once: update tools/mutants.toml")
+    assert mutant["replacement"] != mutant["anchor"]
+
+
+def test_mutants_are_named_once_and_their_tests_exist():
+    names = [m["name"] for m in SPEC["mutant"]]
+    assert len(names) == len(set(names))
+    assert all((ROOT / t).exists() for t in SPEC["tests"]), SPEC["tests"]
+
+
+def test_importers_of_a_kernel_module_include_its_callers():
+    """The runner recompiles every module that imports a mutated one (numba's cache would not)."""
+    found = {p.relative_to(ROOT).as_posix() for p in mutants.importers(ROOT, ROOT / "psph/physics/conduction.py")}
+    assert {"psph/physics/conduction.py", "psph/physics/rates.py", "psph/pipeline.py"} <= found
+    assert "psph/physics/eos.py" not in found

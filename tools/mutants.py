@@ -1,0 +1,184 @@
+"""Physics mutants: put each deliberate error of tools/mutants.toml into a scratch copy of the
+tree, one at a time, run the fast tests there, and report whether the tests killed it.
+
+A mutant is (file, anchor, replacement): the anchor must occur exactly once in the file, or the
+mutant is reported stale (never silently passed). A surviving mutant is a missing test.
+
+    python tools/mutants.py [--only TEXT] [--tests PATH ...] [--list]
+
+The scratch copy holds the tracked and untracked (not ignored) files of the working tree, so
+uncommitted changes are tested too. Numba's on-disk cache is shared by the runs, but it does not
+notice when a function that a cached one calls has changed: every mutated file and every psph
+module that imports it (directly or not) gets a fresh mtime, which makes numba recompile them;
+a survivor is run once more with an empty cache, so a stale cache can never pass a mutant.
+"""
+import argparse
+import ast
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+LIST = ROOT / "tools" / "mutants.toml"
+PER_RUN_TIMEOUT = 900   # seconds; a hang counts as a kill (CI would fail too)
+
+
+def load(path=LIST) -> dict:
+    with open(path, "rb") as f:
+        data = tomllib.load(f)
+    return data
+
+
+def anchor_count(root: Path, mutant: dict) -> int:
+    path = root / mutant["file"]
+    return path.read_text().count(mutant["anchor"]) if path.is_file() else 0
+
+
+def tree_files(root: Path) -> list[str]:
+    out = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=root,
+                         check=True, capture_output=True).stdout.decode()
+    return [f for f in out.split("\0") if f and (root / f).is_file()]
+
+
+def copy_tree(root: Path, dest: Path):
+    for f in tree_files(root):
+        (dest / f).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(root / f, dest / f)      # keeps mtimes: numba's cache keys on them
+
+
+def module_name(root: Path, path: Path) -> str:
+    parts = list(path.relative_to(root).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def importers(root: Path, target: Path) -> set[Path]:
+    """The psph source files that import `target` (directly or through other psph modules)."""
+    files = {module_name(root, p): p for p in (root / "psph").rglob("*.py")}
+    imports = {}
+    for name, path in files.items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        found = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                found.update(a.name for a in node.names)
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    up = package.split(".")[:len(package.split(".")) - node.level + 1]
+                    base = ".".join(up + ([base] if base else []))
+                found.add(base)
+                found.update(f"{base}.{a.name}" for a in node.names)   # `from pkg import module`
+        imports[name] = {m for m in found if m in files}
+    wanted, changed = {module_name(root, target)}, True
+    while changed:
+        changed = False
+        for name, deps in imports.items():
+            if name not in wanted and deps & wanted:
+                wanted.add(name)
+                changed = True
+    return {files[m] for m in wanted if m in files}
+
+
+def run_tests(scratch: Path, tests: list[str], cache_dir: Path) -> tuple[str, str]:
+    """('passed' | 'failed' | 'timeout' | 'error N', first failing test or '')."""
+    env = dict(os.environ, PYTHONPATH=str(scratch), NUMBA_CACHE_DIR=str(cache_dir), PYTHONDONTWRITEBYTECODE="1")
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "--no-header", *tests]
+    try:
+        proc = subprocess.run(cmd, cwd=scratch, env=env, capture_output=True, text=True, timeout=PER_RUN_TIMEOUT,
+                              stdin=subprocess.DEVNULL)
+    except subprocess.TimeoutExpired:
+        return "timeout", ""
+    if proc.returncode == 0:
+        return "passed", ""
+    failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", proc.stdout, re.M)
+    if proc.returncode in (1, 2):       # a failed test, or one that could not even be collected
+        return "failed", failed[0] if failed else f"pytest exit {proc.returncode}"
+    last = (proc.stdout + proc.stderr).strip().splitlines()
+    return f"error: pytest exit {proc.returncode}", last[-1] if last else ""
+
+
+def check_import_path(scratch: Path):
+    """The scratch copy, not the installed tree, must be what `import psph` finds there."""
+    env = dict(os.environ, PYTHONPATH=str(scratch))
+    where = subprocess.run([sys.executable, "-c", "import psph; print(psph.__file__)"], cwd=scratch, env=env,
+                           check=True, capture_output=True, text=True).stdout.strip()
+    if not Path(where).resolve().is_relative_to(scratch.resolve()):
+        sys.exit(f"mutants: error: psph imports from {where}, not from the scratch copy {scratch}")
+
+
+def table(rows) -> str:
+    lines = ["| mutant | file | result | killed by |", "|---|---|---|---|"]
+    lines += [f"| {name} | `{file}` | {result} | {by and f'`{by}`'} |" for name, file, result, by in rows]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="./run mutants", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--only", help="run only the mutants whose name contains this text")
+    ap.add_argument("--tests", nargs="+", help="test paths to run instead of the list's fast tests")
+    ap.add_argument("--list", action="store_true", help="print the mutants and whether their anchors are found")
+    args = ap.parse_args(argv)
+    spec = load()
+    mutants = [m for m in spec["mutant"] if not args.only or args.only in m["name"]]
+    tests = args.tests or spec["tests"]
+    if args.list:
+        for m in mutants:
+            n = anchor_count(ROOT, m)
+            print(f"{m['name']}: {m['file']}: " + ("ok" if n == 1 else f"stale: anchor found {n} times"))
+        return 0
+    if not mutants:
+        sys.exit(f"mutants: error: no mutant name contains {args.only!r}")
+
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="psph-mutants.") as tmp:
+        scratch, cache = Path(tmp) / "tree", Path(tmp) / "numba-cache"
+        copy_tree(ROOT, scratch)
+        check_import_path(scratch)
+        t0 = time.perf_counter()
+        print(f"mutants: baseline: {' '.join(tests)}", flush=True)
+        result, by = run_tests(scratch, tests, cache)
+        if result != "passed":
+            sys.exit(f"mutants: error: the unmutated tree does not pass the fast tests ({result} {by}); fix that first")
+        print(f"mutants: baseline passed ({time.perf_counter() - t0:.0f} s)", flush=True)
+        for m in mutants:
+            path = scratch / m["file"]
+            count = anchor_count(scratch, m)
+            if count != 1:
+                result = "stale: anchor not found" if count == 0 else f"stale: anchor found {count} times"
+                rows.append((m["name"], m["file"], result, ""))
+                print(f"mutants: {m['name']}: {result}", flush=True)
+                continue
+            t0 = time.perf_counter()
+            original = path.read_text()
+            dependants = importers(scratch, path) - {path}
+            stamps = {p: os.stat(p) for p in dependants | {path}}
+            path.write_text(original.replace(m["anchor"], m["replacement"]))
+            now = time.time()
+            for p in dependants | {path}:
+                os.utime(p, (now, now))     # numba recompiles what calls the mutated code
+            try:
+                result, by = run_tests(scratch, tests, cache)
+                if result == "passed":      # make sure no stale compiled code passed it
+                    result, by = run_tests(scratch, tests, Path(tmp) / f"fresh-cache-{len(rows)}")
+            finally:
+                path.write_text(original)
+                for p, st in stamps.items():
+                    os.utime(p, ns=(st.st_atime_ns, st.st_mtime_ns))
+            verdict = {"passed": "**survived**", "failed": "killed", "timeout": "killed (timeout)"}.get(result, result)
+            rows.append((m["name"], m["file"], verdict, by))
+            print(f"mutants: {m['name']}: {verdict} {by} ({time.perf_counter() - t0:.0f} s)", flush=True)
+    print()
+    print(table(rows))
+    killed = sum(r[2].startswith("killed") for r in rows)
+    print(f"\n{killed} of {len(rows)} mutants killed")
+    return 0 if killed == len(rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
