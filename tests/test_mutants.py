@@ -2,6 +2,7 @@
 
 A refactor that moves or rewrites a mutated line must update the mutant's anchor, or the mutant
 would silently test nothing."""
+import subprocess
 import sys
 from pathlib import Path
 
@@ -32,3 +33,23 @@ def test_importers_of_a_kernel_module_include_its_callers():
     found = {p.relative_to(ROOT).as_posix() for p in mutants.importers(ROOT, ROOT / "psph/physics/conduction.py")}
     assert {"psph/physics/conduction.py", "psph/physics/rates.py", "psph/pipeline.py"} <= found
     assert "psph/physics/eos.py" not in found
+
+
+def test_a_missing_or_repeated_anchor_is_stale():
+    base = dict(name="x", file="psph/physics/conduction.py", replacement="y")
+    assert mutants.stale(ROOT, dict(base, anchor="no such text in the file")) == "stale: anchor not found"
+    assert mutants.stale(ROOT, dict(base, anchor="kappa_i")).startswith("stale: anchor found ")
+    assert mutants.stale(ROOT, dict(base, file="psph/no_such_module.py", anchor="x")) == "stale: anchor not found"
+
+
+def test_run_mutants_kills_a_mutant_in_a_scratch_copy():
+    """`./run mutants`, on one mutant and one test: the scratch tree passes unmutated, fails mutated,
+    and the working tree is left as it was."""
+    source = (ROOT / "psph/pipeline.py").read_bytes()
+    proc = subprocess.run([str(ROOT / "run"), "mutants", "--only", "viscous calibration removed", "--tests",
+                           "tests/physics/test_operator_rates.py::test_shear_mode_decays_at_nu_k2[cubic-1.3]"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "| viscous calibration removed | `psph/pipeline.py` | killed |" in proc.stdout
+    assert "1 of 1 mutants killed" in proc.stdout
+    assert (ROOT / "psph/pipeline.py").read_bytes() == source

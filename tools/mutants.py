@@ -7,10 +7,12 @@ mutant is reported stale (never silently passed). A surviving mutant is a missin
     python tools/mutants.py [--only TEXT] [--tests PATH ...] [--list]
 
 The scratch copy holds the tracked and untracked (not ignored) files of the working tree, so
-uncommitted changes are tested too. Numba's on-disk cache is shared by the runs, but it does not
-notice when a function that a cached one calls has changed: every mutated file and every psph
-module that imports it (directly or not) gets a fresh mtime, which makes numba recompile them;
-a survivor is run once more with an empty cache, so a stale cache can never pass a mutant.
+uncommitted changes are tested too. The runs share one numba cache in the scratch directory
+(psph's own cache, keyed by a hash of all sources, would recompile everything for every mutant and
+keep each copy): numba checks only the mtime of a cached function's own file, so the mutated file
+and every psph module that imports it, directly or not, get a fresh mtime, which makes numba
+recompile exactly those; a survivor is run once more with an empty cache, so stale compiled code
+can never pass a mutant.
 """
 import argparse
 import ast
@@ -40,6 +42,12 @@ def anchor_count(root: Path, mutant: dict) -> int:
     return path.read_text().count(mutant["anchor"]) if path.is_file() else 0
 
 
+def stale(root: Path, mutant: dict) -> str:
+    """Why the mutant cannot be applied to the tree at root ('' if it can)."""
+    count = anchor_count(root, mutant)
+    return "" if count == 1 else "stale: anchor not found" if count == 0 else f"stale: anchor found {count} times"
+
+
 def tree_files(root: Path) -> list[str]:
     out = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=root,
                          check=True, capture_output=True).stdout.decode()
@@ -49,7 +57,7 @@ def tree_files(root: Path) -> list[str]:
 def copy_tree(root: Path, dest: Path):
     for f in tree_files(root):
         (dest / f).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(root / f, dest / f)      # keeps mtimes: numba's cache keys on them
+        shutil.copy2(root / f, dest / f)
 
 
 def module_name(root: Path, path: Path) -> str:
@@ -86,21 +94,21 @@ def importers(root: Path, target: Path) -> set[Path]:
 
 
 def run_tests(scratch: Path, tests: list[str], cache_dir: Path) -> tuple[str, str]:
-    """('passed' | 'failed' | 'timeout' | 'error N', first failing test or '')."""
+    """('passed' | 'failed' | 'timeout' | 'error ...', (first failing test, its message) or ('', ''))."""
     env = dict(os.environ, PYTHONPATH=str(scratch), NUMBA_CACHE_DIR=str(cache_dir), PYTHONDONTWRITEBYTECODE="1")
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "--no-header", *tests]
     try:
         proc = subprocess.run(cmd, cwd=scratch, env=env, capture_output=True, text=True, timeout=PER_RUN_TIMEOUT,
                               stdin=subprocess.DEVNULL)
     except subprocess.TimeoutExpired:
-        return "timeout", ""
+        return "timeout", ("", "")
     if proc.returncode == 0:
-        return "passed", ""
-    failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", proc.stdout, re.M)
+        return "passed", ("", "")
+    failed = re.findall(r"^(?:FAILED|ERROR) (\S+)(?: - (.*))?$", proc.stdout, re.M)
     if proc.returncode in (1, 2):       # a failed test, or one that could not even be collected
-        return "failed", failed[0] if failed else f"pytest exit {proc.returncode}"
+        return "failed", (failed[0][0], failed[0][1]) if failed else (f"pytest exit {proc.returncode}", "")
     last = (proc.stdout + proc.stderr).strip().splitlines()
-    return f"error: pytest exit {proc.returncode}", last[-1] if last else ""
+    return f"error: pytest exit {proc.returncode}", (last[-1] if last else "", "")
 
 
 def check_import_path(scratch: Path):
@@ -129,8 +137,7 @@ def main(argv=None) -> int:
     tests = args.tests or spec["tests"]
     if args.list:
         for m in mutants:
-            n = anchor_count(ROOT, m)
-            print(f"{m['name']}: {m['file']}: " + ("ok" if n == 1 else f"stale: anchor found {n} times"))
+            print(f"{m['name']}: {m['file']}: {stale(ROOT, m) or 'ok'}")
         return 0
     if not mutants:
         sys.exit(f"mutants: error: no mutant name contains {args.only!r}")
@@ -142,15 +149,14 @@ def main(argv=None) -> int:
         check_import_path(scratch)
         t0 = time.perf_counter()
         print(f"mutants: baseline: {' '.join(tests)}", flush=True)
-        result, by = run_tests(scratch, tests, cache)
+        result, (by, why) = run_tests(scratch, tests, cache)
         if result != "passed":
-            sys.exit(f"mutants: error: the unmutated tree does not pass the fast tests ({result} {by}); fix that first")
+            sys.exit(f"mutants: error: the unmutated tree does not pass the fast tests: {by} {why}")
         print(f"mutants: baseline passed ({time.perf_counter() - t0:.0f} s)", flush=True)
         for m in mutants:
             path = scratch / m["file"]
-            count = anchor_count(scratch, m)
-            if count != 1:
-                result = "stale: anchor not found" if count == 0 else f"stale: anchor found {count} times"
+            result = stale(scratch, m)
+            if result:
                 rows.append((m["name"], m["file"], result, ""))
                 print(f"mutants: {m['name']}: {result}", flush=True)
                 continue
@@ -163,16 +169,17 @@ def main(argv=None) -> int:
             for p in dependants | {path}:
                 os.utime(p, (now, now))     # numba recompiles what calls the mutated code
             try:
-                result, by = run_tests(scratch, tests, cache)
+                result, (by, why) = run_tests(scratch, tests, cache)
                 if result == "passed":      # make sure no stale compiled code passed it
-                    result, by = run_tests(scratch, tests, Path(tmp) / f"fresh-cache-{len(rows)}")
+                    result, (by, why) = run_tests(scratch, tests, Path(tmp) / f"fresh-cache-{len(rows)}")
             finally:
                 path.write_text(original)
                 for p, st in stamps.items():
                     os.utime(p, ns=(st.st_atime_ns, st.st_mtime_ns))
             verdict = {"passed": "**survived**", "failed": "killed", "timeout": "killed (timeout)"}.get(result, result)
             rows.append((m["name"], m["file"], verdict, by))
-            print(f"mutants: {m['name']}: {verdict} {by} ({time.perf_counter() - t0:.0f} s)", flush=True)
+            print(f"mutants: {m['name']}: {verdict} {by} ({time.perf_counter() - t0:.0f} s)" + (f"\n    {why}" if why else ""),
+                  flush=True)
     print()
     print(table(rows))
     killed = sum(r[2].startswith("killed") for r in rows)
