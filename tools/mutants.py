@@ -19,6 +19,7 @@ import ast
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -132,6 +133,8 @@ def main(argv=None) -> int:
     ap.add_argument("--tests", nargs="+", help="test paths to run instead of the list's fast tests")
     ap.add_argument("--list", action="store_true", help="print the mutants and whether their anchors are found")
     args = ap.parse_args(argv)
+    # a plain kill ends the running tests and removes the scratch copy, as Ctrl-C does
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit("mutants: stopped"))
     spec = load()
     mutants = [m for m in spec["mutant"] if not args.only or args.only in m["name"]]
     tests = args.tests or spec["tests"]

@@ -6,7 +6,7 @@ Both operators are divided by their lattice calibration (psph.sph.kernels.lattic
 without it conduction is 4.7 % weak with Wendland C2 at h/dx = 1.3 and 1.6 % at 2.5, and viscosity
 1.06 % strong with the cubic spline at 1.3 and 3.6 % weak with Wendland at 1.3. The tolerances sit
 well inside those effects and well outside the discretisation error at these resolutions
-(0.1-0.2 %, measured: the wavelength is 49 h, the gap 31 h or 16 h).
+(0.1-0.2 %, measured: the wavelength is about 50 h, the gap 31 h or 16 h).
 
 With motion off the leapfrog is forward Euler in U: the temperature the step's conduction sees
 obeys T^{n+1} = T^n + dt L T^n, so an eigenmode of the operator L with rate lam shrinks by exactly
@@ -52,7 +52,7 @@ def mode_rate(sim, amplitude, steps):
     sim.pipeline.run(sim.pipeline.setup, s)        # the rates and limits of the state set in place
     dt = min(s.limits.values())
     amplitudes = []
-    for k in range(steps + 1):
+    for _ in range(steps + 1):
         s.dt = dt
         sim.pipeline.run(sim.pipeline.step, s)
         amplitudes.append(amplitude())
@@ -69,7 +69,7 @@ def test_every_builtin_kernel_setting_is_measured():
 def conduction_wave_rate(kernel, h_over_dx):
     """Measured rate / alpha k^2 of T = 60 + 0.5 cos(k x), k = 2 pi / Lx, over the middle rows."""
     dx = 0.005
-    wavelength, rows = (64, 32) if h_over_dx < 2 else (128, 60)   # in dx: the wavelength is 49 h
+    wavelength, rows = (64, 32) if h_over_dx < 2 else (128, 60)   # in dx: the wavelength is about 50 h
     sc = scene("conduction-wave", f"particles.kernel={kernel}", f"particles.h_over_dx={h_over_dx}",
                f"particles.dx={dx}", f"domain.size=[{wavelength * dx}, {rows * dx}]")
     sim = simulation(sc)
