@@ -28,13 +28,6 @@ def test_mutants_are_named_once_and_their_tests_exist():
     assert all((ROOT / t).exists() for t in SPEC["tests"]), SPEC["tests"]
 
 
-def test_importers_of_a_kernel_module_include_its_callers():
-    """The runner recompiles every module that imports a mutated one (numba's cache would not)."""
-    found = {p.relative_to(ROOT).as_posix() for p in mutants.importers(ROOT, ROOT / "psph/physics/conduction.py")}
-    assert {"psph/physics/conduction.py", "psph/physics/rates.py", "psph/pipeline.py"} <= found
-    assert "psph/physics/eos.py" not in found
-
-
 def test_a_missing_or_repeated_anchor_is_stale():
     base = dict(name="x", file="psph/physics/conduction.py", replacement="y")
     assert mutants.stale(ROOT, dict(base, anchor="no such text in the file")) == "stale: anchor not found"

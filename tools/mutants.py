@@ -7,15 +7,11 @@ mutant is reported stale (never silently passed). A surviving mutant is a missin
     python tools/mutants.py [--only TEXT] [--tests PATH ...] [--list]
 
 The scratch copy holds the tracked and untracked (not ignored) files of the working tree, so
-uncommitted changes are tested too. The runs share one numba cache in the scratch directory
-(psph's own cache, keyed by a hash of all sources, would recompile everything for every mutant and
-keep each copy): numba checks only the mtime of a cached function's own file, so the mutated file
-and every psph module that imports it, directly or not, get a fresh mtime, which makes numba
-recompile exactly those; a survivor is run once more with an empty cache, so stale compiled code
-can never pass a mutant.
+uncommitted changes are tested too. Each run gets an empty numba cache: numba checks only the
+mtime of a cached function's own file, so compiled code of the unmutated tree (or of another
+mutant) could otherwise run in place of the mutated code and pass or fail it wrongly.
 """
 import argparse
-import ast
 import os
 import re
 import shutil
@@ -61,39 +57,6 @@ def copy_tree(root: Path, dest: Path):
         shutil.copy2(root / f, dest / f)
 
 
-def module_name(root: Path, path: Path) -> str:
-    parts = list(path.relative_to(root).with_suffix("").parts)
-    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
-
-
-def importers(root: Path, target: Path) -> set[Path]:
-    """The psph source files that import `target` (directly or through other psph modules)."""
-    files = {module_name(root, p): p for p in (root / "psph").rglob("*.py")}
-    imports = {}
-    for name, path in files.items():
-        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-        found = set()
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.Import):
-                found.update(a.name for a in node.names)
-            elif isinstance(node, ast.ImportFrom):
-                base = node.module or ""
-                if node.level:
-                    up = package.split(".")[:len(package.split(".")) - node.level + 1]
-                    base = ".".join(up + ([base] if base else []))
-                found.add(base)
-                found.update(f"{base}.{a.name}" for a in node.names)   # `from pkg import module`
-        imports[name] = {m for m in found if m in files}
-    wanted, changed = {module_name(root, target)}, True
-    while changed:
-        changed = False
-        for name, deps in imports.items():
-            if name not in wanted and deps & wanted:
-                wanted.add(name)
-                changed = True
-    return {files[m] for m in wanted if m in files}
-
-
 def run_tests(scratch: Path, tests: list[str], cache_dir: Path) -> tuple[str, str]:
     """('passed' | 'failed' | 'timeout' | 'error ...', (first failing test, its message) or ('', ''))."""
     env = dict(os.environ, PYTHONPATH=str(scratch), NUMBA_CACHE_DIR=str(cache_dir), PYTHONDONTWRITEBYTECODE="1")
@@ -105,9 +68,10 @@ def run_tests(scratch: Path, tests: list[str], cache_dir: Path) -> tuple[str, st
         return "timeout", ("", "")
     if proc.returncode == 0:
         return "passed", ("", "")
-    failed = re.findall(r"^(?:FAILED|ERROR) (\S+)(?: - (.*))?$", proc.stdout, re.M)
+    failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", proc.stdout, re.M)
+    message = re.findall(r"^E +(\S.*)$", proc.stdout, re.M)      # the first line of the failure
     if proc.returncode in (1, 2):       # a failed test, or one that could not even be collected
-        return "failed", (failed[0][0], failed[0][1]) if failed else (f"pytest exit {proc.returncode}", "")
+        return "failed", (failed[0] if failed else f"pytest exit {proc.returncode}", message[0] if message else "")
     last = (proc.stdout + proc.stderr).strip().splitlines()
     return f"error: pytest exit {proc.returncode}", (last[-1] if last else "", "")
 
@@ -147,12 +111,12 @@ def main(argv=None) -> int:
 
     rows = []
     with tempfile.TemporaryDirectory(prefix="psph-mutants.") as tmp:
-        scratch, cache = Path(tmp) / "tree", Path(tmp) / "numba-cache"
+        scratch = Path(tmp) / "tree"
         copy_tree(ROOT, scratch)
         check_import_path(scratch)
         t0 = time.perf_counter()
         print(f"mutants: baseline: {' '.join(tests)}", flush=True)
-        result, (by, why) = run_tests(scratch, tests, cache)
+        result, (by, why) = run_tests(scratch, tests, Path(tmp) / "numba-cache-baseline")
         if result != "passed":
             sys.exit(f"mutants: error: the unmutated tree does not pass the fast tests: {by} {why}")
         print(f"mutants: baseline passed ({time.perf_counter() - t0:.0f} s)", flush=True)
@@ -165,20 +129,13 @@ def main(argv=None) -> int:
                 continue
             t0 = time.perf_counter()
             original = path.read_text()
-            dependants = importers(scratch, path) - {path}
-            stamps = {p: os.stat(p) for p in dependants | {path}}
             path.write_text(original.replace(m["anchor"], m["replacement"]))
-            now = time.time()
-            for p in dependants | {path}:
-                os.utime(p, (now, now))     # numba recompiles what calls the mutated code
+            cache = Path(tmp) / f"numba-cache-{len(rows)}"
             try:
                 result, (by, why) = run_tests(scratch, tests, cache)
-                if result == "passed":      # make sure no stale compiled code passed it
-                    result, (by, why) = run_tests(scratch, tests, Path(tmp) / f"fresh-cache-{len(rows)}")
             finally:
                 path.write_text(original)
-                for p, st in stamps.items():
-                    os.utime(p, ns=(st.st_atime_ns, st.st_mtime_ns))
+                shutil.rmtree(cache, ignore_errors=True)
             verdict = {"passed": "**survived**", "failed": "killed", "timeout": "killed (timeout)"}.get(result, result)
             rows.append((m["name"], m["file"], verdict, by))
             print(f"mutants: {m['name']}: {verdict} {by} ({time.perf_counter() - t0:.0f} s)" + (f"\n    {why}" if why else ""),

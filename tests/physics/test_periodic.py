@@ -70,7 +70,8 @@ def test_poiseuille_profile_from_rest_to_steady(tmp_path):
 def test_particles_cross_the_seam(tmp_path):
     """Ten times the body force (u0 = 2.5e-4 m/s, the fluid moves most of a period in 3 s): particles
     leave at x = Lx and come back at x = 0; the count, the mass and the x-independence of the flow
-    (every row moves as one) survive, and the profile still follows the series solution."""
+    (every row moves as one) survive, the profile still follows the series solution, and every
+    particle has travelled the time integral of it (measured: within 1.6 % of the largest distance)."""
     F = 2e-3
     scene = load_scene("poiseuille", ["particles.dx=1e-4", "eos.c0=2.5e-2", f"physics.gravity=[{F}, 0.0]",
                                       "time.end=3.0", "time.output_interval=3.0"])
@@ -89,3 +90,9 @@ def test_particles_cross_the_seam(tmp_path):
     exact = poiseuille_transient(end["y"], sim.state.t, L, F, NU)
     assert np.abs(end["vx"] - exact).max() < 0.03 * u0
     assert sim.wall_reflections() == 0
+    # the particles travel with the flow: x(t) - x(0) = the time integral of the series velocity
+    times = np.linspace(0.0, sim.state.t, 601)
+    travelled = np.trapezoid([poiseuille_transient(end["y"], t, L, F, NU) for t in times], times, axis=0)
+    assert travelled.max() < L          # less than one period: (x(t) - x(0)) mod L is the distance
+    moved = np.mod(end["x"] - start["x"], L)
+    assert np.abs(moved - travelled).max() < 0.03 * travelled.max(), np.abs(moved - travelled).max() / travelled.max()
