@@ -36,13 +36,12 @@ def test_a_missing_or_repeated_anchor_is_stale():
 
 
 def test_run_mutants_kills_a_mutant_in_a_scratch_copy():
-    """`./run mutants`, on one mutant and one test: the scratch tree passes unmutated, fails mutated,
-    and the working tree is left as it was."""
-    source = (ROOT / "psph/pipeline.py").read_bytes()
-    proc = subprocess.run([str(ROOT / "run"), "mutants", "--only", "viscous calibration removed", "--tests",
-                           "tests/physics/test_operator_rates.py::test_shear_mode_decays_at_nu_k2[cubic-1.3]"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    """`./run mutants`, on one mutant and its quick test: the scratch tree passes unmutated, fails
+    mutated, and the working tree is left as it was."""
+    source = (ROOT / "psph/sph/kernels.py").read_bytes()
+    proc = subprocess.run([str(ROOT / "run"), "mutants", "--only", "Wendland C2 gradient", "--tests",
+                           "tests/test_kernels.py"], cwd=ROOT, capture_output=True, text=True, timeout=1200)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "| viscous calibration removed | `psph/pipeline.py` | killed |" in proc.stdout
+    assert "| Wendland C2 gradient 10 % weak | `psph/sph/kernels.py` | killed |" in proc.stdout
     assert "1 of 1 mutants killed" in proc.stdout
-    assert (ROOT / "psph/pipeline.py").read_bytes() == source
+    assert (ROOT / "psph/sph/kernels.py").read_bytes() == source
