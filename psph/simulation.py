@@ -34,7 +34,8 @@ from psph.scene.layout import build_layout, geometry
 from psph.scene.tomlio import dumps as scene_to_toml
 from psph.versions import software_versions
 from psph.sph.kernels import KERNELS, SUPPORT, normalisation
-from psph.sph.neighbours import Grid, count_pairs
+from psph.sph.neighbours import Grid
+from psph.sph.pairs import count_pairs
 from psph import timestep
 
 
@@ -217,7 +218,7 @@ class Simulation:
 
     def pair_count(self):
         s = self.state
-        return self.comm.sum_int(count_pairs(s.nb, s.i0, s.i1, s.P["x"], s.P["y"], s.kp[3]))
+        return self.comm.sum_int(count_pairs(s.nb, s.i0, s.i1, (s.P["x"], s.P["y"]), s.kp))
 
     # --- the run --------------------------------------------------------------------------
     def run(self, end_time=None):

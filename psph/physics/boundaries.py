@@ -23,53 +23,66 @@ import math
 
 from numba import njit
 
+from psph.particles import FLUID
 from psph.physics.eos import density_of
 from psph.sph.kernels import kernel_w
-from psph.sph.neighbours import neighbour_segment
+from psph.sph.pairs import pair_loop, pair_term
+
+
+# wall condition, gathered from the fluid around each boundary particle;
+# data = (law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy)
+@pair_term
+def _is_boundary(i, data):
+    return data[3][i] != FLUID
+
+
+@pair_term
+def _is_fluid(j, data):
+    return data[3][j] == FLUID
+
+
+@pair_term
+def _wall_start(i, owned, kp, data):
+    return 0.0, 0.0, 0.0, 0.0, 0.0
+
+
+@pair_term
+def _wall_pair(acc, li, j, d, r2, kp, data):
+    kernel, h, sigma, support2 = kp
+    law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy = data
+    sw, sp, sv_x, sv_y, sT = acc
+    w = kernel_w(kernel, (r2 ** 0.5) * (1.0 / h), sigma)
+    return (sw + w, sp + (p[j] + rho[j] * (gravity[0] * d[0] + gravity[1] * d[1])) * w, sv_x + vx[j] * w,
+            sv_y + vy[j] * w, sT + T[j] * w)
+
+
+@pair_term
+def _wall_finish(i, acc, data):
+    law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy = data
+    sw, sp, sv_x, sv_y, sT = acc
+    if sw > 0.0:
+        p[i] = sp / sw
+        wall_vx[i] = -sv_x / sw
+        wall_vy[i] = -sv_y / sw
+        rho[i] = density_of(law, par, p[i], rho0[i], sT / sw)
+    else:
+        p[i] = 0.0
+        wall_vx[i] = 0.0
+        wall_vy[i] = 0.0
+        rho[i] = rho0[i]
+    n[i] = rho[i] / m[i]
+    return 0.0
+
+
+_wall_condition = pair_loop("gather", "wall_pressure", __file__, ACTIVE=_is_boundary, ACCEPTS=_is_fluid,
+                            START=_wall_start, PAIR=_wall_pair, FINISH=_wall_finish)
 
 
 @njit(cache=True)
 def wall_pressure(i0, i1, nb, kp, law, par, gravity, kind, x, y, vx, vy, m, n, rho, rho0, T, p,
                   wall_vx, wall_vy):
     """Boundary p, n, rho and no-slip velocity on owned boundary particles (reads fluid only)."""
-    kernel, h, sigma, support2 = kp
-    inv_h = 1.0 / h
-    gx, gy = gravity
-    for i in range(i0, i1):
-        if kind[i] == 0:
-            continue
-        sw = 0.0
-        sp = 0.0
-        sv_x = 0.0
-        sv_y = 0.0
-        sT = 0.0
-        for s in range(3):
-            a, b = neighbour_segment(nb, i, s)
-            for j in range(a, b):
-                if kind[j] != 0:
-                    continue
-                dx = x[i] - x[j]
-                dy = y[i] - y[j]
-                r2 = dx * dx + dy * dy
-                if r2 >= support2:
-                    continue
-                w = kernel_w(kernel, (r2 ** 0.5) * inv_h, sigma)
-                sw += w
-                sp += (p[j] + rho[j] * (gx * dx + gy * dy)) * w
-                sv_x += vx[j] * w
-                sv_y += vy[j] * w
-                sT += T[j] * w
-        if sw > 0.0:
-            p[i] = sp / sw
-            wall_vx[i] = -sv_x / sw
-            wall_vy[i] = -sv_y / sw
-            rho[i] = density_of(law, par, p[i], rho0[i], sT / sw)
-        else:
-            p[i] = 0.0
-            wall_vx[i] = 0.0
-            wall_vy[i] = 0.0
-            rho[i] = rho0[i]
-        n[i] = rho[i] / m[i]
+    _wall_condition(i0, i1, nb, kp, (x, y), (law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy))
 
 
 @njit(cache=True)
@@ -93,7 +106,7 @@ def reflect_at_walls(i0, i1, kind, faces, bodies, x, y, vx, vy):
     x_lo, x_hi, y_lo, y_hi = faces
     count = 0
     for i in range(i0, i1):
-        if kind[i] != 0:
+        if kind[i] != FLUID:
             continue
         x[i], hit_x = _mirrored(x[i], x_lo, x_hi)
         if hit_x:

@@ -1,48 +1,58 @@
 """Particle number density n_i = sum_j W_ij (Hu & Adams; Tartakovsky & Meakin), rho_i = m_i n_i."""
 from numba import njit
 
+from psph.particles import FLUID
 from psph.physics.stabilisers import density_diffusion_pair
 from psph.sph.kernels import kernel_f, kernel_w
-from psph.sph.neighbours import neighbour_segment, upper_segments
+from psph.sph.pairs import pair_loop, pair_term
+
+
+# --- summation: n_i = sum_j W_ij, each pair once (W_ij added to both particles); data = (n,)
+@pair_term
+def _summation_start(i, owned, kp, data):
+    kernel, h, sigma, support2 = kp
+    n, = data
+    return n[i] + kernel_w(kernel, 0.0, sigma) if owned else 0.0
+
+
+@pair_term
+def _summation_pair(li, j, d, r2, kp, data):
+    kernel, h, sigma, support2 = kp
+    return kernel_w(kernel, (r2 ** 0.5) * (1.0 / h), sigma)
+
+
+@pair_term
+def _summation_add_i(acc, w):
+    return acc + w
+
+
+@pair_term
+def _summation_add_j(j, w, data):
+    n, = data
+    n[j] += w
+
+
+@pair_term
+def _summation_finish(i, total, data):
+    n, = data
+    n[i] = total
+
+
+_summation = pair_loop("each_pair_once", "number_density", __file__, START=_summation_start,
+                       PAIR=_summation_pair, ADD_I=_summation_add_i, ADD_J=_summation_add_j,
+                       FINISH=_summation_finish)
 
 
 @njit(cache=True)
 def number_density(i0, i1, nb, kp, x, y, n):
     """n_i = sum over all neighbours j (self included) of W(r_ij), on owned particles.
 
-    Each pair is evaluated once (psph.sph.neighbours.upper_segments) and W_ij added to both
-    particles; the left halo [0, i0) takes part as the lower particle of its pairs with owned
-    ones, so only owned entries are written.
+    The left halo [0, i0) takes part as the lower particle of its pairs with owned ones
+    (psph.sph.pairs.each_pair_once), so only owned entries are written.
     """
-    kernel, h, sigma, support2 = kp
-    inv_h = 1.0 / h
-    w_self = kernel_w(kernel, 0.0, sigma)
     for i in range(i0, i1):
         n[i] = 0.0
-    for i in range(0, i1):
-        b1, a2, b2 = upper_segments(nb, i)
-        owned = i >= i0
-        xi = x[i]
-        yi = y[i]
-        total = n[i] + w_self if owned else 0.0
-        for s in range(2):
-            if s == 0:
-                if not owned:       # a halo pair: nothing to add to an owned particle
-                    continue
-                a, b = i + 1, b1
-            else:
-                a, b = a2, b2
-            for j in range(a, b):
-                dx = xi - x[j]
-                dy = yi - y[j]
-                r2 = dx * dx + dy * dy
-                if r2 < support2:
-                    w = kernel_w(kernel, (r2 ** 0.5) * inv_h, sigma)
-                    total += w
-                    if j < i1:
-                        n[j] += w
-        if owned:
-            n[i] = total
+    _summation(i0, i1, nb, kp, (x, y), (n,))
 
 
 @njit(cache=True)
@@ -51,31 +61,53 @@ def mass_density(i0, i1, m, n, rho):
         rho[i] = m[i] * n[i]
 
 
+# --- continuity: dn_i/dt gathered over all neighbours; data = (diffusion, kind, vx, vy, n, dndt)
+@pair_term
+def _is_fluid(i, data):
+    return data[1][i] == FLUID
+
+
+@pair_term
+def _rate_skip(i, data):
+    data[5][i] = 0.0
+
+
+@pair_term
+def _rate_start(i, owned, kp, data):
+    return 0.0
+
+
+@pair_term
+def _rate_pair(total, li, j, d, r2, kp, data):
+    kernel, h, sigma, support2 = kp
+    diffusion, kind, vx, vy, n, dndt = data
+    i = li
+    F = kernel_f(kernel, (r2 ** 0.5) * (1.0 / h), sigma, h)
+    total += ((vx[i] - vx[j]) * d[0] + (vy[i] - vy[j]) * d[1]) * F
+    if diffusion > 0.0:
+        total += density_diffusion_pair(diffusion, F, n[i], n[j])
+    return total
+
+
+@pair_term
+def _rate_finish(i, total, data):
+    data[5][i] = total
+    return 0.0
+
+
+@pair_term
+def _index(i, data):
+    return i
+
+
+_rate = pair_loop("gather", "number_density_rate", __file__, ACTIVE=_is_fluid, SKIP=_rate_skip, LOAD=_index,
+                  START=_rate_start, PAIR=_rate_pair, FINISH=_rate_finish)
+
+
 @njit(cache=True)
 def number_density_rate(i0, i1, nb, kp, diffusion, kind, x, y, vx, vy, n, dndt):
     """particles.density = "continuity": dn_i/dt = sum_j (v_i - v_j) . grad_i W_ij on owned fluid
     particles, the time derivative of the summation n_i = sum_j W_ij (boundary particles move
     with their own velocity, 0 for walls); plus, with diffusion = 2 delta h c0 > 0, the delta-SPH
     term of psph.physics.stabilisers. Boundary particles get 0: their n comes from the wall condition."""
-    kernel, h, sigma, support2 = kp
-    inv_h = 1.0 / h
-    for i in range(i0, i1):
-        if kind[i] != 0:
-            dndt[i] = 0.0
-            continue
-        total = 0.0
-        for s in range(3):
-            a, b = neighbour_segment(nb, i, s)
-            for j in range(a, b):
-                if j == i:
-                    continue
-                dx = x[i] - x[j]
-                dy = y[i] - y[j]
-                r2 = dx * dx + dy * dy
-                if r2 >= support2:
-                    continue
-                F = kernel_f(kernel, (r2 ** 0.5) * inv_h, sigma, h)
-                total += ((vx[i] - vx[j]) * dx + (vy[i] - vy[j]) * dy) * F
-                if diffusion > 0.0:
-                    total += density_diffusion_pair(diffusion, F, n[i], n[j])
-        dndt[i] = total
+    _rate(i0, i1, nb, kp, (x, y), (diffusion, kind, vx, vy, n, dndt))

@@ -32,8 +32,9 @@ fluid; the closed tanks this is for have none.
 import numpy as np
 from numba import njit
 
+from psph.particles import FLUID
 from psph.sph.kernels import kernel_f, kernel_w
-from psph.sph.neighbours import neighbour_segment
+from psph.sph.pairs import largest_of, pair_loop, pair_term
 
 ANTI_CLUMPING = 0.0      # R of Lind et al. (2012), who use 0.2 (see above)
 MAX_SHIFT = 0.05         # cap of one shift, in units of dx
@@ -45,62 +46,69 @@ def density_diffusion_pair(coefficient, F, n_i, n_j):
     return coefficient * (n_j - n_i) * (-F) / n_j
 
 
+# data = (coefficient, anti_clumping, inv_w_dx, max_shift, region, x0, kind, x, y, m, n, rho0, sx, sy):
+# the shifts of particle i go to sx[i - x0], sy[i - x0] (x0 = i0), applied once all are known
+@pair_term
+def _is_fluid(i, data):
+    return data[6][i] == FLUID
+
+
+@pair_term
+def _shift_start(i, owned, kp, data):
+    return 0.0, 0.0
+
+
+@pair_term
+def _shift_pair(acc, li, j, d, r2, kp, data):
+    kernel, h, sigma, support2 = kp
+    coefficient, anti_clumping, inv_w_dx, max_shift, region, x0, kind, x, y, m, n, rho0, sx, sy = data
+    q = (r2 ** 0.5) * (1.0 / h)
+    F = kernel_f(kernel, q, sigma, h)
+    ratio = kernel_w(kernel, q, sigma) * inv_w_dx
+    ratio2 = ratio * ratio
+    # V_j: a fluid particle's 1/n; a boundary one keeps its lattice volume m/rho0 = 1/n0
+    # (its n is the wall condition's, which says nothing about where it sits)
+    volume = 1.0 / n[j] if kind[j] == FLUID else m[j] / rho0[j]
+    weight = (1.0 + anti_clumping * ratio2 * ratio2) * F * volume
+    return acc[0] + weight * d[0], acc[1] + weight * d[1]
+
+
+@pair_term
+def _shift_finish(i, acc, data):
+    coefficient, anti_clumping, inv_w_dx, max_shift, region, x0, kind, x, y, m, n, rho0, sx, sy = data
+    x_lo, x_hi, y_lo, y_hi = region
+    ddx = -coefficient * acc[0]
+    ddy = -coefficient * acc[1]
+    length = (ddx * ddx + ddy * ddy) ** 0.5
+    if length > max_shift:
+        scale = max_shift / length
+        ddx *= scale
+        ddy *= scale
+        length = max_shift
+    # never into a wall: the walls lie outside the material region
+    if x[i] + ddx < x_lo or x[i] + ddx > x_hi:
+        ddx = 0.0
+    if y[i] + ddy < y_lo or y[i] + ddy > y_hi:
+        ddy = 0.0
+    sx[i - x0] = ddx
+    sy[i - x0] = ddy
+    return length
+
+
+_shifts = pair_loop("gather", "shift_positions", __file__, ACTIVE=_is_fluid, START=_shift_start, PAIR=_shift_pair,
+                    FINISH=_shift_finish, REDUCE=largest_of)
+
+
 @njit(cache=True)
 def shift_positions(i0, i1, nb, kp, coefficient, anti_clumping, w_dx, max_shift, region, kind, x, y, m, n, rho0):
     """Shift owned fluid particles by -coefficient * grad C (coefficient = A h^2), every shift
     computed from the unshifted positions before any is applied; never out of region = (x0, x1,
     y0, y1), the material region (infinite along a periodic x). Returns the largest shift."""
-    kernel, h, sigma, support2 = kp
-    inv_h = 1.0 / h
-    inv_w_dx = 1.0 / w_dx
-    x_lo, x_hi, y_lo, y_hi = region
     count = i1 - i0
     sx = np.zeros(count)
     sy = np.zeros(count)
-    largest = 0.0
-    for i in range(i0, i1):
-        if kind[i] != 0:
-            continue
-        gx = 0.0
-        gy = 0.0
-        for s in range(3):
-            a, b = neighbour_segment(nb, i, s)
-            for j in range(a, b):
-                if j == i:
-                    continue
-                dx = x[i] - x[j]
-                dy = y[i] - y[j]
-                r2 = dx * dx + dy * dy
-                if r2 >= support2:
-                    continue
-                q = (r2 ** 0.5) * inv_h
-                F = kernel_f(kernel, q, sigma, h)
-                ratio = kernel_w(kernel, q, sigma) * inv_w_dx
-                ratio2 = ratio * ratio
-                # V_j: a fluid particle's 1/n; a boundary one keeps its lattice volume m/rho0 = 1/n0
-                # (its n is the wall condition's, which says nothing about where it sits)
-                volume = 1.0 / n[j] if kind[j] == 0 else m[j] / rho0[j]
-                weight = (1.0 + anti_clumping * ratio2 * ratio2) * F * volume
-                gx += weight * dx
-                gy += weight * dy
-        ddx = -coefficient * gx
-        ddy = -coefficient * gy
-        length = (ddx * ddx + ddy * ddy) ** 0.5
-        if length > max_shift:
-            scale = max_shift / length
-            ddx *= scale
-            ddy *= scale
-            length = max_shift
-        # never into a wall: the walls lie outside the material region
-        if x[i] + ddx < x_lo or x[i] + ddx > x_hi:
-            ddx = 0.0
-        if y[i] + ddy < y_lo or y[i] + ddy > y_hi:
-            ddy = 0.0
-        k = i - i0
-        sx[k] = ddx
-        sy[k] = ddy
-        if length > largest:
-            largest = length
+    largest = _shifts(i0, i1, nb, kp, (x, y), (coefficient, anti_clumping, 1.0 / w_dx, max_shift, region, i0, kind,
+                                               x, y, m, n, rho0, sx, sy))
     for i in range(i0, i1):
         k = i - i0
         x[i] += sx[k]

@@ -37,9 +37,6 @@ class Grid:
         self.y1 = self.y0 + self.ncy * cell
         self.period = self.x1 - self.x0 if self.periodic_x else 0.0
 
-    def column_of(self, x):
-        return np.clip(((np.asarray(x) - self.x0) / self.cell).astype(np.int64), 0, self.ncx - 1)
-
 
 @njit(cache=True)
 def cell_coordinates(x, y, x0, y0, inv_cell, ncx, ncy, cx, cy):
@@ -188,18 +185,3 @@ def upper_segments(nb, i):
     if col + 1 < ncols:
         return b1, cell_start[(col + 1) * ncy + r0], cell_start[(col + 1) * ncy + r1 + 1]
     return b1, 0, 0
-
-
-@njit(cache=True)
-def count_pairs(nb, i0, i1, x, y, support2):
-    """Pairs (i, j != i) within the kernel support, i in [i0, i1): the pair interactions a pass evaluates."""
-    total = 0
-    for i in range(i0, i1):
-        for s in range(3):
-            a, b = neighbour_segment(nb, i, s)
-            for j in range(a, b):
-                dx = x[i] - x[j]
-                dy = y[i] - y[j]
-                if j != i and dx * dx + dy * dy < support2:
-                    total += 1
-    return total
