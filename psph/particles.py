@@ -10,6 +10,7 @@ INT_FIELDS = {"id": np.int64, "kind": np.int32}
 ALL_FIELDS = tuple(INT_FIELDS) + FLOAT_FIELDS
 # Fields that describe a particle between steps; the rest are recomputed every step.
 PERSISTENT = ("id", "kind", "x", "y", "vx", "vy", "m", "T", "U", "cp", "kappa", "mu", "rho0")
+DERIVED = tuple(f for f in ALL_FIELDS if f not in PERSISTENT)
 # What a snapshot holds (the output contract).
 SNAPSHOT_FIELDS = ("id", "kind", "x", "y", "vx", "vy", "rho", "p", "T", "U", "m")
 
@@ -27,18 +28,6 @@ class Particles:
     @classmethod
     def empty(cls, n: int) -> "Particles":
         return cls({f: np.zeros(n, dtype=dtype_of(f)) for f in ALL_FIELDS})
-
-    @classmethod
-    def from_fields(cls, n: int, fields: dict) -> "Particles":
-        """Particles with the given fields copied in and every other field zero."""
-        P = cls.empty(n)
-        for name, values in fields.items():
-            P.arrays[name][:] = values
-        return P
-
-    @classmethod
-    def concat(cls, parts) -> "Particles":
-        return cls({f: np.concatenate([p.arrays[f] for p in parts]) for f in ALL_FIELDS})
 
     def __getitem__(self, name):
         return self.arrays[name]

@@ -16,14 +16,12 @@ import time
 
 import numpy as np
 
-from psph.particles import ALL_FIELDS, FLUID, PERSISTENT, GrowingBuffers
+from psph.particles import DERIVED, FLUID, GrowingBuffers
 from psph.physics import boundaries, conduction, density, eos, integrate, momentum, rates, stabilisers
 from psph.sph.kernels import KERNELS, kernel_w, lattice_laplacian_ratio, normalisation
 from psph import timestep
 from psph.physics import buoyancy, relaxation
 from psph.scene.layout import NO_WALL_PARTICLES
-
-DERIVED = frozenset(ALL_FIELDS) - frozenset(PERSISTENT)
 
 
 class State:

@@ -11,6 +11,8 @@ import math
 import numpy as np
 from numba import njit
 
+from psph.particles import FLUID
+
 LIMITS = ("viscous", "cfl", "force", "conduction")
 
 
@@ -19,7 +21,7 @@ def conduction_limit_factor(i0, i1, kind, rho, cp, kappa):
     """min_i rho_i cp_i / kappa_i over owned material particles that conduct (inf if none)."""
     best = np.inf
     for i in range(i0, i1):
-        if kind[i] == 0 and kappa[i] > 0.0:
+        if kind[i] == FLUID and kappa[i] > 0.0:
             v = rho[i] * cp[i] / kappa[i]
             if v < best:
                 best = v

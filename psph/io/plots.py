@@ -17,6 +17,7 @@ from matplotlib.colors import Normalize, to_rgba
 from matplotlib.figure import Figure
 
 from psph.io.snapshots import read_snapshot
+from psph.particles import FLUID
 
 # field name -> (colour-bar label, colour map)
 FIELD_STYLE = {
@@ -77,7 +78,7 @@ def _draw(ax, fields, values, kind, spacing, norm, cmap):
             # offsets (renderer.draw_markers), which leaves seams between the squares
             colours = np.tile(to_rgba(colour), (int(mask.sum()), 1))
             collections.append(ax.scatter(x[mask], y[mask], s=1, marker="s", c=colours, linewidths=0))
-    fluid = kind == 0
+    fluid = kind == FLUID
     mappable = ax.scatter(
         x[fluid], y[fluid], s=1, marker="s", c=values[fluid], cmap=cmap, norm=norm, linewidths=0
     )
@@ -133,7 +134,7 @@ def plot_snapshot(h5path, png_path, field="T", index=-1, title=None, vmin=None, 
     """PNG of one step (last complete by default); returns png_path."""
     fields, attrs, values, kind, name, spacing = _load(h5path, field, index)
     label, cmap = _style(field)
-    norm = _norm([values[kind == 0]], vmin, vmax)
+    norm = _norm([values[kind == FLUID]], vmin, vmax)
     # figure shaped like the domain (about 6 in wide), so little of it is blank
     height = float(np.clip(4.6 * _aspect(fields, spacing) + 1.0, 2.4, 7.0))
     fig = Figure(figsize=(6, height), dpi=DPI, layout="constrained")
@@ -165,7 +166,7 @@ def plot_grid(items, png_path, field="T", vmin=None, vmax=None, ncols=None) -> s
     ncols = int(ncols) if ncols else min(len(items), 3)
     nrows = math.ceil(len(items) / ncols)
     label, cmap = _style(field)
-    norm = _norm([v[kind == 0] for (_, _, v, kind, _, _), _ in loaded], vmin, vmax)
+    norm = _norm([v[kind == FLUID] for (_, _, v, kind, _, _), _ in loaded], vmin, vmax)
 
     first_fields, _, _, _, _, first_spacing = loaded[0][0]
     panel_height = 3.2 * _aspect(first_fields, first_spacing) + 0.75

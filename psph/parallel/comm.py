@@ -99,24 +99,6 @@ class Comm:
                 out[name] = buf
         return out
 
-    def shift(self, send: np.ndarray, dest: int, source: int, recv_count: int) -> np.ndarray:
-        """Send `send` to rank dest while receiving recv_count rows from rank source
-        (either may be -1: none). Arrays are 2D (rows, columns) of one dtype."""
-        recv = np.empty((recv_count,) + send.shape[1:], dtype=send.dtype)
-        if self.size == 1:
-            return recv
-        d = dest if dest >= 0 else MPI.PROC_NULL
-        s = source if source >= 0 else MPI.PROC_NULL
-        self._timed(self.mpi.Sendrecv, np.ascontiguousarray(send), dest=d, sendtag=7, recvbuf=recv,
-                    source=s, recvtag=7)
-        if dest >= 0:
-            self.bytes_sent += send.nbytes
-        return recv
-
-    def shift_count(self, n: int, dest: int, source: int) -> int:
-        got = self.shift(np.array([[n]], dtype=np.int64), dest, source, 1 if source >= 0 else 0)
-        return int(got[0, 0]) if source >= 0 else 0
-
     def exchange(self, sends, sources, width: int) -> list:
         """Point-to-point with the neighbours in one round: every (rows x width float64 array, dest, tag)
         of `sends` goes out while one message is received for each (source, tag) of `sources`, of

@@ -20,11 +20,10 @@ import numpy as np
 from psph.errors import PsphError
 from numba import njit
 
-from psph.particles import ALL_FIELDS, PERSISTENT, GrowingBuffers, Particles, ParticleStore, dtype_of
+from psph.particles import ALL_FIELDS, DERIVED, PERSISTENT, GrowingBuffers, Particles, ParticleStore, dtype_of
 from psph.sph.neighbours import cell_coordinates, cell_starts, gather, moved_rows, permute_rows, sort_by_cell
 
 INT_NAMES = tuple(f for f in ALL_FIELDS if dtype_of(f) != np.float64)
-DERIVED_FIELDS = tuple(f for f in ALL_FIELDS if f not in PERSISTENT)
 _EMPTY = Particles.empty(0)
 
 
@@ -290,7 +289,7 @@ class Domain:
             unpack(left_halo, PERSISTENT, P, slice(0, i0))
             unpack(right_halo, PERSISTENT, P, slice(i1, total))
             self._place_images(P)
-            for f in DERIVED_FIELDS:    # zero until update_halo refreshes them
+            for f in DERIVED:    # zero until update_halo refreshes them
                 P[f][:i0] = 0
                 P[f][i1:] = 0
         for part, column in ((slice(0, i0), lo - 1), (slice(i1, total), hi)):

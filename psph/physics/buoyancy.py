@@ -14,6 +14,8 @@ The stage runs after the rates pass and adds the buoyancy to the owned fluid acc
 """
 from numba import njit
 
+from psph.particles import FLUID
+
 
 def parameters(scene) -> tuple | None:
     """(beta, T0, (gx, gy)) of the scene's Boussinesq force, or None when it has none."""
@@ -38,7 +40,7 @@ def boussinesq_acceleration(i0, i1, kind, beta, T0, gravity, T, ax, ay):
     """a_i += -beta (T_i - T0) g on owned fluid particles (after the rates pass set a_i)."""
     gx, gy = gravity
     for i in range(i0, i1):
-        if kind[i] == 0:
+        if kind[i] == FLUID:
             f = -beta * (T[i] - T0)
             ax[i] += f * gx
             ay[i] += f * gy

@@ -28,6 +28,8 @@ import math
 
 from numba import njit
 
+from psph.particles import FLUID
+
 MORRIS = 0
 TAIT = 1
 ENERGY = 2
@@ -96,7 +98,7 @@ def pressure(i0, i1, law, par, kind, rho, rho0, T, p):
     Boundary pressure comes from psph.physics.boundaries."""
     c_max = 0.0
     for i in range(i0, i1):
-        if kind[i] == 0:
+        if kind[i] == FLUID:
             p[i], c = state_of(law, par, rho[i], rho0[i], T[i])
             if c > c_max:
                 c_max = c
@@ -107,7 +109,7 @@ def pressure(i0, i1, law, par, kind, rho, rho0, T, p):
 def temperature_from_energy(i0, i1, kind, U, cp, T):
     """Eq. (8), T = U / cp, on material particles; boundary temperatures are held."""
     for i in range(i0, i1):
-        if kind[i] == 0:
+        if kind[i] == FLUID:
             T[i] = U[i] / cp[i]
 
 

@@ -2,6 +2,8 @@
 import numpy as np
 from numba import njit
 
+from psph.particles import FLUID
+
 # Blow-up causes reported by check_state (0 = all good).
 CAUSES = {
     1: "non-finite position or velocity",
@@ -16,7 +18,7 @@ CAUSES = {
 @njit(cache=True)
 def kick_velocity(i0, i1, kind, dt_half, vx, vy, ax, ay):
     for i in range(i0, i1):
-        if kind[i] == 0:
+        if kind[i] == FLUID:
             vx[i] += dt_half * ax[i]
             vy[i] += dt_half * ay[i]
 
@@ -24,7 +26,7 @@ def kick_velocity(i0, i1, kind, dt_half, vx, vy, ax, ay):
 @njit(cache=True)
 def kick_energy(i0, i1, kind, dt_half, U, dUdt):
     for i in range(i0, i1):
-        if kind[i] == 0:
+        if kind[i] == FLUID:
             U[i] += dt_half * dUdt[i]
 
 
@@ -32,14 +34,14 @@ def kick_energy(i0, i1, kind, dt_half, U, dUdt):
 def kick_number_density(i0, i1, kind, dt_half, n, dndt):
     """particles.density = "continuity": n integrated like U (boundary n comes from the wall condition)."""
     for i in range(i0, i1):
-        if kind[i] == 0:
+        if kind[i] == FLUID:
             n[i] += dt_half * dndt[i]
 
 
 @njit(cache=True)
 def drift(i0, i1, kind, dt, x, y, vx, vy):
     for i in range(i0, i1):
-        if kind[i] == 0:
+        if kind[i] == FLUID:
             x[i] += dt * vx[i]
             y[i] += dt * vy[i]
 
@@ -55,7 +57,7 @@ def check_state(i0, i1, kind, ids, x, y, vx, vy, U, T, rho, rho0, box, band, che
     lo, hi = band
     T_lo, T_hi = T_band
     for i in range(i0, i1):
-        if kind[i] != 0:
+        if kind[i] != FLUID:
             continue
         if not (np.isfinite(x[i]) and np.isfinite(y[i]) and np.isfinite(vx[i]) and np.isfinite(vy[i])):
             return 1, ids[i]

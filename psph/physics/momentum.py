@@ -13,6 +13,8 @@ The neighbour loop that applies this pair term lives in psph.physics.rates.
 """
 from numba import njit
 
+from psph.particles import FLUID
+
 
 @njit(cache=True)
 def momentum_pair(F, dx, dy, pi_term, inv_ni2, p_j, inv_nj2, viscous_scale, mu_i, mu_j, dvx, dvy):
@@ -33,7 +35,7 @@ def momentum_pair(F, dx, dy, pi_term, inv_ni2, p_j, inv_nj2, viscous_scale, mu_i
 def max_acceleration(i0, i1, kind, ax, ay):
     a2 = 0.0
     for i in range(i0, i1):
-        if kind[i] == 0:
+        if kind[i] == FLUID:
             v = ax[i] * ax[i] + ay[i] * ay[i]
             if v > a2:
                 a2 = v

@@ -20,12 +20,14 @@ All kernels are per particle (owned range only), so they split over ranks bit fo
 """
 from numba import njit
 
+from psph.particles import FLUID
+
 
 @njit(cache=True)
 def damp_velocity(i0, i1, kind, factor, vx, vy):
     """v *= factor on owned fluid particles (settling)."""
     for i in range(i0, i1):
-        if kind[i] == 0:
+        if kind[i] == FLUID:
             vx[i] *= factor
             vy[i] *= factor
 
@@ -45,7 +47,7 @@ def restore_hydrostatic_gradient(i0, i1, kind, rho_ref, gravity, rho, ax, ay):
     """a_i += -(rho_ref / rho_i) g on owned fluid: the exact -grad(p_h)/rho the pair sum no longer has."""
     gx, gy = gravity
     for i in range(i0, i1):
-        if kind[i] == 0:
+        if kind[i] == FLUID:
             f = rho_ref / rho[i]
             ax[i] -= f * gx
             ay[i] -= f * gy

@@ -34,13 +34,13 @@ import numpy as np
 from numba import njit
 
 from psph.errors import PsphError
+from psph.particles import FLUID, WALL
 from psph.physics.conduction import ETA2_OVER_H2, conduction_pair
 from psph.sph.kernels import KERNELS, SUPPORT, kernel_f, kernel_w, lattice_laplacian_ratio, normalisation
 from psph.studies.references import DE_VAHL_DAVIS_1983, de_vahl_davis
 
 SAMPLES = 801
 MLS_MIN = 10      # particles in reach for a quadratic fit (6 unknowns)
-FLUID, WALL = 0, 1
 QUANTITIES = ("nusselt", "velocity", "all")
 
 

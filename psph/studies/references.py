@@ -29,6 +29,8 @@ from typing import Callable
 
 import numpy as np
 
+from psph.particles import FLUID
+
 MARGIN_H = 3.0             # measure errors this many h away from the walls
 WALL_INFLUENCE = 1e-4      # erf case: allowed wall effect on the measured region, as a fraction of |dT|
 AXIS_TOL = 1e-12
@@ -133,13 +135,6 @@ def de_vahl_davis(Ra: float) -> dict:
     raise KeyError(f"de Vahl Davis (1983) tabulates Ra = {known} only (got {Ra:g})")
 
 
-def cavity_relative_errors(Ra: float, Nu_mean: float, u_max: float, v_max: float) -> dict:
-    """Relative errors of measured cavity values (velocities already in units of alpha/L)."""
-    ref = de_vahl_davis(Ra)
-    got = dict(Nu_mean=Nu_mean, u_max_vertical_midline=u_max, v_max_horizontal_midline=v_max)
-    return {k: abs(v - ref[k]) / abs(ref[k]) for k, v in got.items()}
-
-
 # --------------------------------------------------------------------------- scoring a run
 @dataclass
 class Comparison:
@@ -179,7 +174,7 @@ class Reference:
 
 def _material_particles(layout):
     P = layout.initial
-    return P["kind"] == 0
+    return P["kind"] == FLUID
 
 
 def _uniform_properties(layout, keys):
