@@ -27,7 +27,8 @@ def parser(prog="psph"):
     p.add_argument("--out", help="output directory (default out/<scene name>)")
     p.add_argument("--end-time", type=float, help="simulated end time in s (overrides time.end)")
     p.add_argument("--no-progress", action="store_true", help="do not show progress")
-    p.add_argument("--no-plot", action="store_true", help="do not draw the final field PNG (T_final.png; speed_final.png "
+    p.add_argument("--no-plot", action="store_true",
+                   help="do not draw the final field PNG (T_final.png; speed_final.png "
                    "for a flow at uniform temperature)")
     p.add_argument("--restart", metavar="OUT", help="continue the run in OUT from its last complete snapshot "
                    "(any number of ranks) and append to OUT; use the same scene and --set values")
@@ -323,5 +324,5 @@ def _study_command(module, function):
 COMMAND_FUNCS = {"case": cmd_case, "list": cmd_list, "check": cmd_check, "plot": cmd_plot,
                  "bench": _study_command("bench", "run_bench"), "study": _study_command("study", "run_study"),
                  "sweep": _study_command("sweep", "run_sweep"), "compare-eos": _study_command("compare", "run_compare"),
-                 "dtconst": _study_command("dtconst", "run_dtconst"), "measure": _study_command("measures", "run_measure"),
-                 "plan": _study_command("plan", "run_plan")}
+                 "dtconst": _study_command("dtconst", "run_dtconst"),
+                 "measure": _study_command("measures", "run_measure"), "plan": _study_command("plan", "run_plan")}

@@ -120,7 +120,8 @@ def test_blow_up_stops_with_exit_3_and_keeps_earlier_snapshots(tmp_path):
     lines = [line for line in result.stderr.splitlines() if "blow-up at step" in line]
     assert len(lines) == 1, result.stderr
     msg = lines[0]
-    match = re.search(r"blow-up at step (\d+) \(t = ([0-9.eE+-]+) s\): (.+?); last good snapshot Step#(\d+) kept in (.+)$", msg)
+    match = re.search(r"blow-up at step (\d+) \(t = ([0-9.eE+-]+) s\): (.+?); "
+                      r"last good snapshot Step#(\d+) kept in (.+)$", msg)
     assert match, msg
     step, t, cause, last, where = int(match[1]), float(match[2]), match[3], int(match[4]), match[5]
     assert cause.startswith("density outside the allowed band (checks.density_band)"), cause

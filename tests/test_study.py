@@ -163,7 +163,8 @@ def test_study_on_two_ranks_gives_the_same_errors(tmp_path):
     plate = tmp_path / "plate.toml"
     plate.write_text(PLATE_TOML)
     for ranks in (1, 2):
-        assert main(["study", str(plate), "--dx", "0.005", "--np", str(ranks), "--out", str(tmp_path / f"n{ranks}")]) == 0
+        out = str(tmp_path / f"n{ranks}")
+        assert main(["study", str(plate), "--dx", "0.005", "--np", str(ranks), "--out", out]) == 0
     (one,), (two,) = (read_rows(tmp_path / f"n{r}" / "study.csv") for r in (1, 2))
     assert (float(one["ranks"]), float(two["ranks"])) == (1, 2)
     assert two["err_max"] == one["err_max"] and two["err_l2"] == one["err_l2"] and two["steps"] == one["steps"]

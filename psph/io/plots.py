@@ -175,7 +175,7 @@ def plot_grid(items, png_path, field="T", vmin=None, vmax=None, ncols=None) -> s
     axes = fig.subplots(nrows, ncols, squeeze=False)
     panels = []
     mappable = None
-    for ax, ((fields, attrs, values, kind, name, spacing), panel_title) in zip(axes.flat, loaded):
+    for ax, ((fields, attrs, values, kind, _name, spacing), panel_title) in zip(axes.flat, loaded):
         mappable, collections = _draw(ax, fields, values, kind, spacing, norm, cmap)
         ax.set_title(f"{panel_title}   t = {float(attrs['time']):.3g} s", fontsize=9)
         ax.tick_params(labelsize=7)

@@ -361,7 +361,8 @@ class Domain:
         i0, i1 = self._layout
         nl, nr = self.halo_sizes
         fields = tuple(fields)
-        to_left, to_right = (pack(P, fields, slice(sl.start + i0, sl.stop + i0)) if dest >= 0 else None  # owned -> local
+        # owned -> local rows
+        to_left, to_right = (pack(P, fields, slice(sl.start + i0, sl.stop + i0)) if dest >= 0 else None
                              for sl, dest in ((self._send[0], self.left), (self._send[1], self.right)))
         from_left, from_right = self._swap_with_neighbours(to_left, to_right, len(fields), tag=10)
         if self.left >= 0:

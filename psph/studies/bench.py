@@ -352,7 +352,8 @@ def report(runs, efficiency, base, note):
     if base:
         lines.append(f"baseline density pass, {base['particles']} particles: all-pairs NumPy "
                      f"{base['numpy_all_pairs_ms']:.2f} ms, psph cell list {base['psph_cell_list_ms']:.3f} ms "
-                     f"-> psph {base['speedup']:.0f}x faster (max rel. difference {base['max_relative_difference']:.1e})")
+                     f"-> psph {base['speedup']:.0f}x faster "
+                     f"(max rel. difference {base['max_relative_difference']:.1e})")
     if note:
         lines.append(f"note: {note}")
     return "\n".join(lines)

@@ -255,7 +255,7 @@ def pareto_front(rows, measure="err_max", tie=PARETO_TIE):
     for i in ok:
         wi, ei = rows[i]["wall_s"], rows[i][measure]
 
-        def beats(j):
+        def beats(j, wi=wi, ei=ei):
             wj, ej = rows[j]["wall_s"], rows[j][measure]
             same_error = abs(ej - ei) <= tie * max(ei, ej)
             return wj <= wi and (ej <= ei or same_error) and (wj < wi or (ej < ei and not same_error))

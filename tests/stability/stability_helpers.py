@@ -20,8 +20,8 @@ SCENES = Path(__file__).parent / "scenes"
 CONDUCTION_ONLY = ["kick", "temperature", "conduction", "kick", "timestep"]
 FLOW_WITH_HEAT = ["kick", "drift", "wall_reflection", "neighbours", "density", "temperature", "eos", "wall_pressure",
                   "momentum+conduction", "kick", "timestep"]
-ISOTHERMAL_FLOW = ["kick", "drift", "wall_reflection", "neighbours", "density", "eos", "wall_pressure", "momentum", "kick",
-                   "timestep"]
+ISOTHERMAL_FLOW = ["kick", "drift", "wall_reflection", "neighbours", "density", "eos", "wall_pressure", "momentum",
+                   "kick", "timestep"]
 SNAPSHOT_FLOATS = ("x", "y", "vx", "vy", "rho", "p", "T", "U", "m")
 
 
