@@ -82,11 +82,11 @@ class Neighbours(Stage):
 
 class Density(Stage):
     name = "density"
-    halo_reads = ("x", "y")
-    writes = ("n", "rho")
+    halo_reads = density.SUMMATION.halo
+    writes = density.SUMMATION.writes + ("rho",)
 
     def run(self, s):
-        density.number_density(s.i0, s.i1, s.nb, s.kp, s.P["x"], s.P["y"], s.P["n"])
+        density.number_density(s.i0, s.i1, s.nb, s.kp, density.SUMMATION.arrays(s.P))
         density.mass_density(s.i0, s.i1, s.P["m"], s.P["n"], s.P["rho"])
 
 
@@ -103,13 +103,12 @@ class ContinuityDensity(Stage):
     def __init__(self, diffusion: float, kick: bool):
         self.diffusion, self.kick = diffusion, kick  # diffusion = 2 delta h c0
         self.name = "continuity" + ("+delta_sph" if diffusion > 0 else "")
-        self.halo_reads = ("x", "y", "vx", "vy") + (("n",) if diffusion > 0 else ())
-        self.writes = ("dndt", "n", "rho") if kick else ("dndt",)
+        self.halo_reads = density.CONTINUITY.halo + (("n",) if diffusion > 0 else ())
+        self.writes = density.CONTINUITY.writes + (("n", "rho") if kick else ())
 
     def run(self, s):
         P = s.P
-        density.number_density_rate(s.i0, s.i1, s.nb, s.kp, self.diffusion, P["kind"], P["x"], P["y"],
-                                    P["vx"], P["vy"], P["n"], P["dndt"])
+        density.number_density_rate(s.i0, s.i1, s.nb, s.kp, self.diffusion, density.CONTINUITY.arrays(P))
         if self.kick:
             integrate.kick_number_density(s.i0, s.i1, P["kind"], 0.5 * s.dt, P["n"], P["dndt"])
             density.mass_density(s.i0, s.i1, P["m"], P["n"], P["rho"])
@@ -124,8 +123,8 @@ class Shifting(Stage):
     cells and halo from the shifted ones, and the blow-up check sees them.
     """
     name = "shifting"
-    halo_reads = ("x", "y", "n")
-    writes = ("x", "y")
+    halo_reads = stabilisers.SHIFTING.halo
+    writes = stabilisers.SHIFTING.writes
 
     def __init__(self, coefficient: float, w_dx: float, max_shift: float, region):
         self.coefficient, self.w_dx, self.max_shift = coefficient, w_dx, max_shift  # coefficient = A h^2
@@ -134,10 +133,8 @@ class Shifting(Stage):
 
     def run(self, s):
         P = s.P
-        self.largest = stabilisers.shift_positions(s.i0, s.i1, s.nb, s.kp, self.coefficient,
-                                                   stabilisers.ANTI_CLUMPING, self.w_dx, self.max_shift,
-                                                   self.region, P["kind"], P["x"], P["y"], P["m"], P["n"],
-                                                   P["rho0"])
+        shifting = (self.coefficient, stabilisers.ANTI_CLUMPING, self.w_dx, self.max_shift, self.region)
+        self.largest = stabilisers.shift_positions(s.i0, s.i1, s.nb, s.kp, shifting, stabilisers.SHIFTING.arrays(P))
 
 
 class Temperature(Stage):
@@ -159,37 +156,28 @@ class EquationOfState(Stage):
 
 class WallBoundary(Stage):
     name = "wall_pressure"
-    halo_reads = ("p", "rho", "vx", "vy", "T")
-    writes = ("p", "rho", "n", "wall_vx", "wall_vy")
+    halo_reads = boundaries.WALL_CONDITION.halo
+    writes = boundaries.WALL_CONDITION.writes
 
     def run(self, s):
-        P = s.P
-        boundaries.wall_pressure(s.i0, s.i1, s.nb, s.kp, s.law, s.par, s.gravity, P["kind"], P["x"], P["y"],
-                                 P["vx"], P["vy"], P["m"], P["n"], P["rho"], P["rho0"], P["T"], P["p"],
-                                 P["wall_vx"], P["wall_vy"])
+        boundaries.wall_pressure(s.i0, s.i1, s.nb, s.kp, s.law, s.par, s.gravity, boundaries.WALL_CONDITION.arrays(s.P))
 
 
 class Rates(Stage):
     """Momentum and/or conduction in one neighbour walk (psph.physics.rates)."""
-    halo_reads_momentum = ("p", "n", "vx", "vy", "wall_vx", "wall_vy")
-    halo_reads_conduction = ("T", "n")
 
     def __init__(self, motion: bool, heat: bool, viscous: bool):
         self.motion, self.heat, self.viscous = motion, heat, viscous
         self.name = "+".join(n for n, on in (("momentum", motion), ("conduction", heat)) if on)
-        self.halo_reads = tuple(dict.fromkeys((self.halo_reads_momentum if motion else ()) +
-                                              (self.halo_reads_conduction if heat else ())))
+        self.halo_reads = tuple(dict.fromkeys((rates.MOMENTUM_HALO if motion else ()) +
+                                              (rates.CONDUCTION_HALO if heat else ())))
         self.writes = (("ax", "ay") if motion else ()) + (("dUdt",) if heat else ())
         self.scratch = GrowingBuffers(3)     # 1/n^2 and the velocity neighbours see, per local particle
 
     def run(self, s):
-        P = s.P
-        inv_n2, seen_vx, seen_vy = self.scratch.views(len(P))
-        rates.interaction_rates(s.i0, s.i1, s.nb, s.kp, self.motion, self.heat, s.conduction_scale, s.gravity,
-                                s.viscous_scale if self.viscous else 0.0,
-                                P["kind"], P["x"], P["y"], P["vx"], P["vy"], P["wall_vx"], P["wall_vy"],
-                                P["m"], P["n"], P["p"], P["mu"], P["T"], P["kappa"], P["ax"], P["ay"], P["dUdt"],
-                                inv_n2, seen_vx, seen_vy)
+        switches = (self.motion, self.heat, s.conduction_scale, s.gravity, s.viscous_scale if self.viscous else 0.0)
+        rates.interaction_rates(s.i0, s.i1, s.nb, s.kp, switches, rates.RATES.arrays(s.P),
+                                tuple(self.scratch.views(len(s.P))))
 
 
 class Buoyancy(Stage):
@@ -445,31 +433,38 @@ def stabiliser_stages(scene, layout, motion):
     return density_step, density_setup, shift
 
 
+def phases(**named) -> list:
+    """The stages of the named phases, in the order given; a phase is a stage, a list of them, or None
+    (not in this scene)."""
+    stages = []
+    for phase in named.values():
+        stages += [st for st in (phase if isinstance(phase, list) else [phase]) if st is not None]
+    return stages
+
+
 def build_pipeline(scene, layout, domain) -> Pipeline:
     ph = scene_physics(scene, layout)
     motion, heat = ph["motion"], ph["heat"]
-    rate_stages = []
-    if motion:
-        rate_stages += [EquationOfState()]
-        if ph["boundaries"]:
-            rate_stages += [WallBoundary()]
-    reference = hydrostatic_reference_stages(scene, layout, motion)
-    if motion or heat:
-        rates_pass = [Rates(motion, heat, ph["viscous"])]
-        rate_stages += [reference[0]] + rates_pass + [reference[1]] if reference else rates_pass
-    if motion and buoyancy.parameters(scene) is not None:
-        rate_stages += [Buoyancy(*buoyancy.parameters(scene))]
+    reference = hydrostatic_reference_stages(scene, layout, motion) or (None, None)
+    boussinesq = buoyancy.parameters(scene) if motion else None
+    rates_phase = phases(
+        eos=EquationOfState() if motion else None,
+        wall_condition=WallBoundary() if motion and ph["boundaries"] else None,
+        hydrostatic_reference=reference[0] if motion or heat else None,
+        pair_rates=Rates(motion, heat, ph["viscous"]) if motion or heat else None,
+        hydrostatic_restore=reference[1] if motion or heat else None,
+        body_force=Buoyancy(*boussinesq) if boussinesq is not None else None)
     tstep = TimeStep(scene, motion, heat, ph["viscous"], layout.fluid_nu_max, layout.T_range)
-    temperature = [Temperature()] if ph["temperature"] else []
+    temperature = Temperature() if ph["temperature"] else None
     density_step, density_setup, shift = stabiliser_stages(scene, layout, motion)
-    continuity = density_setup is not None
-    setup = [Neighbours(), Density()] + temperature + rate_stages + ([density_setup] if continuity else []) + [tstep]
-    kick = Kick(motion, heat)
+    setup = phases(neighbours=Neighbours(), density=Density(), temperature=temperature, rates=rates_phase,
+                   density_rate=density_setup, timestep=tstep)
     if motion:
-        reflection = wall_reflection_stage(scene, layout)
-        step = ([Kick(motion, heat, number_density=continuity), Drift()] + ([reflection] if reflection else []) +
-                [Neighbours(), density_step] +
-                (temperature if heat else []) + rate_stages + [kick] + ([shift] if shift else []) + [tstep])
+        step = phases(first_kick=Kick(motion, heat, number_density=density_setup is not None), drift=Drift(),
+                      reflection=wall_reflection_stage(scene, layout), neighbours=Neighbours(), density=density_step,
+                      temperature=temperature if heat else None, rates=rates_phase, second_kick=Kick(motion, heat),
+                      shifting=shift, timestep=tstep)
     else:
-        step = [kick] + temperature + rate_stages + [kick, tstep]
+        kick = Kick(motion, heat)
+        step = phases(first_kick=kick, temperature=temperature, rates=rates_phase, second_kick=kick, timestep=tstep)
     return Pipeline(setup, step, domain)

@@ -20,3 +20,21 @@ def test_mpi4py_is_imported_only_in_psph_parallel():
     assert importers, "no module imports mpi4py: the scan is not looking at the package"
     outside = [p for p in importers if not (PACKAGE / p).is_relative_to(parallel)]
     assert outside == [], f"mpi4py imported outside psph/parallel/: {outside}"
+
+
+def test_kernels_unpack_their_fields_in_the_declared_order():
+    """A kernel's tuple of particle arrays is unpacked in the order its Fields declaration gives
+    (the stage builds the tuple from the declaration): a kernel edited without its declaration fails."""
+    import inspect
+    import textwrap
+
+    from psph.physics import boundaries, density, rates, stabilisers
+    kernels = {density.number_density: density.SUMMATION, density.number_density_rate: density.CONTINUITY,
+               boundaries.wall_pressure: boundaries.WALL_CONDITION, rates.interaction_rates: rates.RATES,
+               stabilisers.shift_positions: stabilisers.SHIFTING}
+    for kernel, declared in kernels.items():
+        tree = ast.parse(textwrap.dedent(inspect.getsource(kernel.py_func)))
+        unpacked = [tuple(e.id for e in node.targets[0].elts) for node in ast.walk(tree)
+                    if isinstance(node, ast.Assign) and isinstance(node.value, ast.Name) and node.value.id == "fields"]
+        assert unpacked == [declared.order], kernel.__name__
+    assert set(rates.MOMENTUM_HALO + rates.CONDUCTION_HALO) <= set(rates.RATES.order)

@@ -24,6 +24,7 @@ import math
 from numba import njit
 
 from psph.particles import FLUID
+from psph.physics.fields import Fields
 from psph.physics.eos import density_of
 from psph.sph.kernels import kernel_w
 from psph.sph.pairs import pair_loop, pair_term
@@ -78,10 +79,15 @@ _wall_condition = pair_loop("gather", "wall_pressure", __file__, ACTIVE=_is_boun
                             START=_wall_start, PAIR=_wall_pair, FINISH=_wall_finish)
 
 
+WALL_CONDITION = Fields(order=("kind", "x", "y", "vx", "vy", "m", "n", "rho", "rho0", "T", "p", "wall_vx", "wall_vy"),
+                        writes=("p", "rho", "n", "wall_vx", "wall_vy"), halo=("p", "rho", "vx", "vy", "T"))
+
+
 @njit(cache=True)
-def wall_pressure(i0, i1, nb, kp, law, par, gravity, kind, x, y, vx, vy, m, n, rho, rho0, T, p,
-                  wall_vx, wall_vy):
-    """Boundary p, n, rho and no-slip velocity on owned boundary particles (reads fluid only)."""
+def wall_pressure(i0, i1, nb, kp, law, par, gravity, fields):
+    """Boundary p, n, rho and no-slip velocity on owned boundary particles (reads fluid only);
+    fields: the arrays of WALL_CONDITION."""
+    kind, x, y, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy = fields
     _wall_condition(i0, i1, nb, kp, (x, y), (law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy))
 
 

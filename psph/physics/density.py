@@ -2,6 +2,7 @@
 from numba import njit
 
 from psph.particles import FLUID
+from psph.physics.fields import Fields
 from psph.physics.stabilisers import density_diffusion_pair
 from psph.sph.kernels import kernel_f, kernel_w
 from psph.sph.pairs import pair_loop, pair_term
@@ -43,13 +44,17 @@ _summation = pair_loop("each_pair_once", "number_density", __file__, START=_summ
                        FINISH=_summation_finish)
 
 
+SUMMATION = Fields(order=("x", "y", "n"), writes=("n",), halo=("x", "y"))
+
+
 @njit(cache=True)
-def number_density(i0, i1, nb, kp, x, y, n):
+def number_density(i0, i1, nb, kp, fields):
     """n_i = sum over all neighbours j (self included) of W(r_ij), on owned particles.
 
     The left halo [0, i0) takes part as the lower particle of its pairs with owned ones
-    (psph.sph.pairs.each_pair_once), so only owned entries are written.
+    (psph.sph.pairs.each_pair_once), so only owned entries are written. fields: the arrays of SUMMATION.
     """
+    x, y, n = fields
     for i in range(i0, i1):
         n[i] = 0.0
     _summation(i0, i1, nb, kp, (x, y), (n,))
@@ -104,10 +109,15 @@ _rate = pair_loop("gather", "number_density_rate", __file__, ACTIVE=_is_fluid, S
                   START=_rate_start, PAIR=_rate_pair, FINISH=_rate_finish)
 
 
+CONTINUITY = Fields(order=("kind", "x", "y", "vx", "vy", "n", "dndt"), writes=("dndt",), halo=("x", "y", "vx", "vy"))
+
+
 @njit(cache=True)
-def number_density_rate(i0, i1, nb, kp, diffusion, kind, x, y, vx, vy, n, dndt):
+def number_density_rate(i0, i1, nb, kp, diffusion, fields):
     """particles.density = "continuity": dn_i/dt = sum_j (v_i - v_j) . grad_i W_ij on owned fluid
     particles, the time derivative of the summation n_i = sum_j W_ij (boundary particles move
     with their own velocity, 0 for walls); plus, with diffusion = 2 delta h c0 > 0, the delta-SPH
-    term of psph.physics.stabilisers. Boundary particles get 0: their n comes from the wall condition."""
+    term of psph.physics.stabilisers (it reads n of the halo too). Boundary particles get 0: their n
+    comes from the wall condition. fields: the arrays of CONTINUITY."""
+    kind, x, y, vx, vy, n, dndt = fields
     _rate(i0, i1, nb, kp, (x, y), (diffusion, kind, vx, vy, n, dndt))

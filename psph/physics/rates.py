@@ -11,14 +11,11 @@ subtracted from j. Only material (fluid) particles receive rates; boundaries get
 from numba import njit
 
 from psph.particles import FLUID
+from psph.physics.fields import Fields
 from psph.physics.conduction import ETA2_OVER_H2, conduction_pair
 from psph.physics.momentum import momentum_pair
 from psph.sph.kernels import kernel_f
 from psph.sph.pairs import pair_loop, pair_term
-
-# data of the pair pass, in this order (see interaction_rates)
-PAIR_FIELDS = ("kind", "seen_vx", "seen_vy", "inv_n2", "n", "p", "mu", "T", "kappa", "ax", "ay", "dUdt")
-
 
 @njit(cache=True)
 def pair_inputs(count, kind, n, vx, vy, wall_vx, wall_vy, inv_n2, seen_vx, seen_vy):
@@ -34,7 +31,8 @@ def pair_inputs(count, kind, n, vx, vy, wall_vx, wall_vy, inv_n2, seen_vx, seen_
             seen_vy[i] = wall_vy[i]
 
 
-# data = (switches, fields): switches = (do_momentum, do_conduction, viscous_scale, eta2), fields as PAIR_FIELDS
+# data = (terms, arrays): terms = (do_momentum, do_conduction, viscous_scale, eta2),
+# arrays = (kind, seen_vx, seen_vy, inv_n2, n, p, mu, T, kappa, ax, ay, dUdt)
 @pair_term
 def _material(i, data):
     return data[1][0][i] == FLUID
@@ -100,14 +98,23 @@ _pairs = pair_loop("each_pair_once", "interaction_rates", __file__, ACTIVE=_mate
                    PAIR=_pair, ADD_I=_add_i, ADD_J=_add_j, FINISH=_finish)
 
 
+RATES = Fields(order=("kind", "x", "y", "vx", "vy", "wall_vx", "wall_vy", "m", "n", "p", "mu", "T", "kappa",
+                      "ax", "ay", "dUdt"),
+               writes=("ax", "ay", "dUdt"))
+MOMENTUM_HALO = ("p", "n", "vx", "vy", "wall_vx", "wall_vy")    # what each term reads of its neighbours
+CONDUCTION_HALO = ("T", "n")
+
+
 @njit(cache=True)
-def interaction_rates(i0, i1, nb, kp, do_momentum, do_conduction, conduction_scale, gravity, viscous_scale, kind,
-                      x, y, vx, vy, wall_vx, wall_vy, m, n, p, mu, T, kappa, ax, ay, dUdt,
-                      inv_n2, seen_vx, seen_vy):
+def interaction_rates(i0, i1, nb, kp, switches, fields, scratch):
     """Acceleration (ax, ay) and/or dU/dt of owned material particles; boundaries get 0.
-    conduction_scale and viscous_scale (0: inviscid) are the lattice calibrations of
-    psph.sph.kernels.lattice_laplacian_ratio.
-    inv_n2, seen_vx, seen_vy: scratch arrays, one entry per local particle (halos included)."""
+    switches = (do_momentum, do_conduction, conduction_scale, gravity, viscous_scale): conduction_scale
+    and viscous_scale (0: inviscid) are the lattice calibrations of psph.sph.kernels.lattice_laplacian_ratio.
+    fields: the arrays of RATES. scratch = (inv_n2, seen_vx, seen_vy): one entry per local particle
+    (halos included)."""
+    do_momentum, do_conduction, conduction_scale, gravity, viscous_scale = switches
+    kind, x, y, vx, vy, wall_vx, wall_vy, m, n, p, mu, T, kappa, ax, ay, dUdt = fields
+    inv_n2, seen_vx, seen_vy = scratch
     h = kp[1]
     gx, gy = gravity
     if do_momentum:
@@ -118,8 +125,8 @@ def interaction_rates(i0, i1, nb, kp, do_momentum, do_conduction, conduction_sca
             ay[i] = 0.0
         if do_conduction:
             dUdt[i] = 0.0
-    switches = (do_momentum, do_conduction, viscous_scale, ETA2_OVER_H2 * h * h)
-    _pairs(i0, i1, nb, kp, (x, y), (switches, (kind, seen_vx, seen_vy, inv_n2, n, p, mu, T, kappa, ax, ay, dUdt)))
+    terms = (do_momentum, do_conduction, viscous_scale, ETA2_OVER_H2 * h * h)
+    _pairs(i0, i1, nb, kp, (x, y), (terms, (kind, seen_vx, seen_vy, inv_n2, n, p, mu, T, kappa, ax, ay, dUdt)))
     for i in range(i0, i1):
         material = kind[i] == FLUID
         if do_momentum:

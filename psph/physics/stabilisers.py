@@ -33,6 +33,7 @@ import numpy as np
 from numba import njit
 
 from psph.particles import FLUID
+from psph.physics.fields import Fields
 from psph.sph.kernels import kernel_f, kernel_w
 from psph.sph.pairs import largest_of, pair_loop, pair_term
 
@@ -99,11 +100,17 @@ _shifts = pair_loop("gather", "shift_positions", __file__, ACTIVE=_is_fluid, STA
                     FINISH=_shift_finish, REDUCE=largest_of)
 
 
+SHIFTING = Fields(order=("kind", "x", "y", "m", "n", "rho0"), writes=("x", "y"), halo=("x", "y", "n"))
+
+
 @njit(cache=True)
-def shift_positions(i0, i1, nb, kp, coefficient, anti_clumping, w_dx, max_shift, region, kind, x, y, m, n, rho0):
+def shift_positions(i0, i1, nb, kp, shifting, fields):
     """Shift owned fluid particles by -coefficient * grad C (coefficient = A h^2), every shift
     computed from the unshifted positions before any is applied; never out of region = (x0, x1,
-    y0, y1), the material region (infinite along a periodic x). Returns the largest shift."""
+    y0, y1), the material region (infinite along a periodic x). Returns the largest shift.
+    shifting = (coefficient, anti_clumping, w_dx, max_shift, region); fields: the arrays of SHIFTING."""
+    coefficient, anti_clumping, w_dx, max_shift, region = shifting
+    kind, x, y, m, n, rho0 = fields
     count = i1 - i0
     sx = np.zeros(count)
     sy = np.zeros(count)

@@ -234,7 +234,7 @@ def baseline(n_particles=BASELINE_PARTICLES) -> dict:
     n_psph = np.empty(len(P))
 
     def psph_pass():
-        density.number_density(s.i0, s.i1, s.nb, s.kp, P["x"], P["y"], n_psph)
+        density.number_density(s.i0, s.i1, s.nb, s.kp, (P["x"], P["y"], n_psph))
 
     psph_pass()
     t_numpy = best_of(lambda: all_pairs_number_density(x, y, h, sigma), 3)
