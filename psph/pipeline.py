@@ -350,9 +350,8 @@ class TimeStep(Stage):
         P = s.P
         if self.motion or not s.limits:
             s.static_limits = self.local_limits(s)
-        cause, pid = integrate.check_state(s.i0, s.i1, P["kind"], P["id"], P["x"], P["y"], P["vx"], P["vy"],
-                                           P["U"], P["T"], P["rho"], P["rho0"], s.layout.bounds, self.band,
-                                           self.motion, self.T_band)
+        limits = (s.layout.bounds, self.band, self.motion, self.T_band)
+        cause, pid = integrate.check_state(s.i0, s.i1, limits, integrate.CHECKED.arrays(P))
         code = -(float(cause) * 2.0**40 + float(max(pid, 0))) if cause else 0.0
         values = [s.static_limits[k] for k in timestep.LIMITS] + [code, -float(s.stop_requested)]
         reduced = s.domain.comm.min_array(values)

@@ -28,8 +28,9 @@ def test_kernels_unpack_their_fields_in_the_declared_order():
     import inspect
     import textwrap
 
-    from psph.physics import boundaries, density, rates, stabilisers
-    kernels = {density.number_density: density.SUMMATION, density.number_density_rate: density.CONTINUITY,
+    from psph.physics import boundaries, density, integrate, rates, stabilisers
+    kernels = {integrate.check_state: integrate.CHECKED,
+               density.number_density: density.SUMMATION, density.number_density_rate: density.CONTINUITY,
                boundaries.wall_pressure: boundaries.WALL_CONDITION, rates.interaction_rates: rates.RATES,
                stabilisers.shift_positions: stabilisers.SHIFTING}
     for kernel, declared in kernels.items():

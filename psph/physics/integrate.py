@@ -3,6 +3,7 @@ import numpy as np
 from numba import njit
 
 from psph.particles import FLUID
+from psph.physics.fields import Fields
 
 # Blow-up causes reported by check_state (0 = all good).
 CAUSES = {
@@ -46,13 +47,19 @@ def drift(i0, i1, kind, dt, x, y, vx, vy):
             y[i] += dt * vy[i]
 
 
+CHECKED = Fields(order=("kind", "id", "x", "y", "vx", "vy", "U", "T", "rho", "rho0"))
+
+
 @njit(cache=True)
-def check_state(i0, i1, kind, ids, x, y, vx, vy, U, T, rho, rho0, box, band, check_density, T_band):
+def check_state(i0, i1, limits, fields):
     """Return (cause, particle id) of the first bad owned fluid particle, (0, -1) if none.
 
+    limits = (box, band, check_density, T_band); fields: the arrays of CHECKED.
     T_band is the range of the initial and boundary temperatures widened by its own width:
     conduction obeys a maximum principle, so leaving it can only mean an unstable step.
     """
+    box, band, check_density, T_band = limits
+    kind, id, x, y, vx, vy, U, T, rho, rho0 = fields
     x0, y0, x1, y1 = box
     lo, hi = band
     T_lo, T_hi = T_band
@@ -60,15 +67,15 @@ def check_state(i0, i1, kind, ids, x, y, vx, vy, U, T, rho, rho0, box, band, che
         if kind[i] != FLUID:
             continue
         if not (np.isfinite(x[i]) and np.isfinite(y[i]) and np.isfinite(vx[i]) and np.isfinite(vy[i])):
-            return 1, ids[i]
+            return 1, id[i]
         if not np.isfinite(U[i]):
-            return 2, ids[i]
+            return 2, id[i]
         if not (T[i] >= T_lo and T[i] <= T_hi):
-            return 5, ids[i]
+            return 5, id[i]
         if x[i] < x0 or x[i] > x1 or y[i] < y0 or y[i] > y1:
-            return 3, ids[i]
+            return 3, id[i]
         if check_density:
             ratio = rho[i] / rho0[i]
             if not (ratio >= lo and ratio <= hi):
-                return 4, ids[i]
+                return 4, id[i]
     return 0, -1
