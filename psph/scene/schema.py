@@ -25,38 +25,9 @@ import math
 import operator
 
 from ..errors import SceneError
+from ..physics import eos
+from ..spec import ABSOLUTE_ZERO_C, REQUIRED, field, table, temperature  # noqa: F401 (re-exported)
 from .tomlio import value_text
-
-REQUIRED = "<required>"
-ABSOLUTE_ZERO_C = -273.15
-
-
-def field(type_, doc, default=REQUIRED, units="", **rules):
-    """One key. type_: number|int|bool|str|vec2. rules: gt ge le choices nonzero
-    nonempty optional (absent -> None) default_from ("key" sibling or "table.key")
-    with optional scale."""
-    spec = {"type": type_, "doc": doc, "units": units, **rules}
-    if default is not REQUIRED:
-        spec["default"] = default
-    elif "default_from" not in rules and not rules.get("optional"):
-        spec["required"] = True
-    return spec
-
-
-def table(fields, doc, select=None, variants=None, type_="table"):
-    """A table (or, with type_="tables", an array of tables). With `select`, the
-    value of that key picks a variant: {choice: {key: REQUIRED | default}}; keys
-    of the other variants are rejected."""
-    spec = {"type": type_, "doc": doc, "fields": fields}
-    if select:
-        fields[select]["choices"] = tuple(variants)
-        spec.update(select=select, variants=variants)
-    return spec
-
-
-def temperature(doc, default=REQUIRED, **rules):
-    return field("number", doc, default, "degC", ge=ABSOLUTE_ZERO_C, **rules)
-
 
 MATERIAL = {
     "rho0": field("number", "reference density", 1000.0, "kg/m^3", gt=0.0),
@@ -149,22 +120,7 @@ SCHEMA = table({
                        units="W/(m degC)", ge=0.0, optional=True),
     }, "fixed-temperature solid bodies", select="shape",
         variants={"circle": {"center": REQUIRED, "radius": REQUIRED}}, type_="tables"),
-    "eos": table({
-        "law": field("str", "equation of state"),
-        "c0": field("number", "speed of sound", units="m/s", gt=0.0),
-        "gamma": field("number", "exponent gamma", gt=0.0),
-        "p_background": field("number", "background pressure", units="Pa"),
-        "c0_sq": field("number", "energy-EOS constant c0^2 in p = c0^2 T (rho/rho0)^gamma",
-                       units="Pa/degC", gt=0.0),
-        "beta": field("number", "volumetric thermal expansion coefficient of the expansion law "
-                      "p = c0^2 (rho - rho0 (1 - beta (T - T0))) + p_background", units="1/degC", ge=0.0),
-        "T0": temperature("reference temperature of the expansion law (rho = rho0 at p = p_background)"),
-    }, "equation of state", select="law", variants={
-        "morris": {"c0": REQUIRED, "p_background": 0.0},
-        "tait": {"c0": REQUIRED, "gamma": 7.0, "p_background": 0.0},
-        "energy": {"c0_sq": REQUIRED, "gamma": REQUIRED},
-        "expansion": {"c0": REQUIRED, "beta": REQUIRED, "T0": REQUIRED, "p_background": 0.0},
-    }),
+    "eos": table(eos.schema_fields(), "equation of state", select="law", variants=eos.schema_variants()),
     "physics": table({
         "motion": field("bool", "move particles (false = pure conduction)", True),
         "conduction": field("bool", "conduct heat", True),
@@ -470,7 +426,7 @@ CROSS_CHECKS = (_check_dx, _check_boxes, _check_open_walls, _check_periodic, _ch
 
 
 def _check_boussinesq(scene):
-    if scene["physics"]["boussinesq"]["beta"] > 0 and scene["eos"]["law"] in ("energy", "expansion"):
+    if scene["physics"]["boussinesq"]["beta"] > 0 and eos.REGISTRY[scene["eos"]["law"]].USES_TEMPERATURE:
         raise SceneError("physics.boussinesq.beta", (
             f"the eos law {scene['eos']['law']!r} already makes buoyancy from temperature; use eos.law = "
             "'morris' (or 'tait') with the Boussinesq force, or set physics.boussinesq.beta = 0"))

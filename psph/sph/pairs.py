@@ -14,21 +14,18 @@ gather           each owned `active` particle sums over all its neighbours j != 
                  `reduce` of what `finish` returns (a largest shift, a pair count).
 
 A pass is made from njit hook functions (the term's pair function and its per-particle set-up and
-finish) by pair_loop, which builds a jitted copy of the loop with the hooks in its globals: Numba
-inlines them as it would a hand-written loop (a first-class function argument would be an indirect
-call per pair). Each copy is compiled once per combination and cached on disk like every other
-kernel: its code object carries the file of the module that defines the term, so editing the term
-invalidates the cache, and its own name, so each combination has its own cache entry.
+finish) by pair_loop, which compiles a copy of the loop with the hooks in its globals
+(psph.jit.specialise): Numba inlines them as it would in a hand-written loop. Each copy is compiled
+once per combination and cached on disk like every other kernel.
 
 Dimension is a parameter: the loops see positions as a tuple of coordinate arrays and a pair as a
 displacement tuple d with r2 = |d|^2 (point/displacement below), and a neighbourhood of cells
 (the segments of psph.sph.neighbours). 2D is what the cell list provides today; 3D needs the third
 component here and the 3D cell neighbourhood, not new loops.
 """
-import types
-
 from numba import njit
 
+from psph.jit import specialise
 from psph.sph.neighbours import neighbour_segment, upper_segments
 
 SUPPORT2 = 3    # index of support^2 in the kernel parameters kp = (kernel, h, sigma, support2)
@@ -168,15 +165,8 @@ def pair_loop(loop: str, name: str, module_file: str, dim: int = 2, **hooks):
     if dim not in GEOMETRY:
         raise NotImplementedError(f"pair loops in {dim} dimensions need the {dim}D cell neighbourhood")
     template, defaults = LOOPS[loop]
-    namespace = dict(template.__globals__)
-    for table in (GEOMETRY[dim], defaults, hooks):
-        namespace.update(table)
-    fname = f"{loop}__{name}__{dim}d"
-    code = template.__code__.replace(co_filename=module_file, co_name=fname)
-    fn = types.FunctionType(code, namespace, fname)
-    fn.__qualname__ = fname
-    fn.__module__ = template.__module__
-    _built[key] = pair_term(fn)
+    _built[key] = specialise(template, f"{loop}__{name}__{dim}d", module_file, {**GEOMETRY[dim], **defaults, **hooks},
+                             _nrt=False)
     return _built[key]
 
 

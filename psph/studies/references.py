@@ -30,6 +30,7 @@ from typing import Callable
 import numpy as np
 
 from psph.particles import FLUID
+from psph.physics import eos
 
 MARGIN_H = 3.0             # measure errors this many h away from the walls
 WALL_INFLUENCE = 1e-4      # erf case: allowed wall effect on the measured region, as a fraction of |dT|
@@ -280,7 +281,8 @@ def _detect_poiseuille(scene, layout):
     F, gy = (float(g) for g in ph["gravity"])
     if F == 0.0 or gy != 0.0:
         return None
-    if scene["eos"]["law"] in ("energy", "expansion") and ph["conduction"] and layout.T_range[0] != layout.T_range[1]:
+    reads_T = eos.REGISTRY[scene["eos"]["law"]].USES_TEMPERATURE
+    if reads_T and ph["conduction"] and layout.T_range[0] != layout.T_range[1]:
         return None     # a temperature-dependent pressure would drive a second flow
     props = _uniform_properties(layout, ("mu", "rho0"))
     if props is None or props["mu"] <= 0:
