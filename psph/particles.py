@@ -2,7 +2,11 @@
 import numpy as np
 
 FLUID, WALL, BODY = 0, 1, 2
-KIND_NAMES = {FLUID: "fluid", WALL: "wall", BODY: "body"}
+# free-slip (symmetry) wall particles, by the direction of the wall normal: a neighbour sees their
+# velocity mirrored across the wall (tangential kept, normal reversed) instead of reversed (no-slip)
+SLIP_X, SLIP_Y = 3, 4
+SYMMETRY_WALLS = (SLIP_X, SLIP_Y)
+KIND_NAMES = {FLUID: "fluid", WALL: "wall", BODY: "body", SLIP_X: "wall", SLIP_Y: "wall"}
 
 FLOAT_FIELDS = ("x", "y", "vx", "vy", "ax", "ay", "m", "n", "rho", "p", "T", "U", "dUdt",
                 "dndt", "cp", "kappa", "mu", "rho0", "wall_vx", "wall_vy")

@@ -5,6 +5,8 @@ Pressure and velocity of a boundary particle are extrapolated from the fluid aro
 gravity and no-slip for viscosity:
     p_w = (sum_f p_f W_wf + g . sum_f rho_f (r_w - r_f) W_wf) / sum_f W_wf
     v_w = - sum_f v_f W_wf / sum_f W_wf            (static wall, no slip)
+    (a symmetry wall, walls.<side>.type = "symmetry", reverses only the component normal to it:
+    free slip, so the wall is a mirror plane of the flow)
 and its number density follows from the EOS inverse, n_w = rho(p_w, T_w) / m_w.
 Thermally, a fixed-temperature boundary simply keeps its T (its U is never integrated);
 an adiabatic one has kappa = 0, so the harmonic-mean conductivity of every pair with it is 0.
@@ -23,7 +25,7 @@ import math
 
 from numba import njit
 
-from psph.particles import FLUID
+from psph.particles import FLUID, SLIP_X, SLIP_Y
 from psph.physics.fields import Fields
 from psph.physics.eos import density_of
 from psph.sph.kernels import kernel_w
@@ -63,8 +65,8 @@ def _wall_finish(i, acc, data):
     sw, sp, sv_x, sv_y, sT = acc
     if sw > 0.0:
         p[i] = sp / sw
-        wall_vx[i] = -sv_x / sw
-        wall_vy[i] = -sv_y / sw
+        wall_vx[i] = -sv_x / sw if kind[i] != SLIP_Y else sv_x / sw     # a symmetry wall keeps the
+        wall_vy[i] = -sv_y / sw if kind[i] != SLIP_X else sv_y / sw     # tangential component
         rho[i] = density_of(law, par, p[i], rho0[i], sT / sw)
     else:
         p[i] = 0.0

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from psph.particles import ALL_FIELDS, BODY, FLUID, WALL, Particles, dtype_of
+from psph.particles import ALL_FIELDS, BODY, FLUID, SLIP_X, SLIP_Y, SYMMETRY_WALLS, WALL, Particles, dtype_of
 from psph.sph.kernels import KERNELS, SUPPORT, lattice_number_density
 
 # What the layout keeps of each selected particle; the rest of a particle follows from these.
@@ -205,7 +205,8 @@ def _groups(scene, geo) -> list:
             wx, wy = wx[ok], wy[ok]
         fixed = spec["type"] == "fixed"
         kappa = _boundary_kappa(spec.get("kappa")) if fixed else 0.0
-        groups.append(_Group(WALL, wx, wy, _uniform(mat, spec["T"] if fixed else T0, kappa)))
+        kind = WALL if spec["type"] != "symmetry" else SLIP_X if side in ("left", "right") else SLIP_Y
+        groups.append(_Group(kind, wx, wy, _uniform(mat, spec["T"] if fixed else T0, kappa)))
     for bx, by, body in bodies:
         groups.append(_Group(BODY, bx, by, _uniform(mat, float(body["T"]), _boundary_kappa(body.get("kappa")))))
     return groups
@@ -221,7 +222,7 @@ def build_layout(scene, select=None) -> Layout:
     for g in groups:    # the scene-wide facts, one group at a time
         if len(g.x) == 0:
             continue
-        counts[g.kind] += len(g.x)
+        counts[WALL if g.kind in SYMMETRY_WALLS else g.kind] += len(g.x)
         T, props = g.fields(g.x, g.y)
         T_lo, T_hi = min(T_lo, float(T.min())), max(T_hi, float(T.max()))
         mu_max = max(mu_max, float(props["mu"].max()))

@@ -75,10 +75,12 @@ WALL_KAPPA = field("number", "wall thermal conductivity (absent: perfect reservo
 def wall_side(name):
     return table({
         "type": field("str", "boundary type ('open' = no wall particles; 'periodic', left and right together: "
-                      "x wraps around with period domain.size[0])", "adiabatic"),
+                      "x wraps around with period domain.size[0]; 'symmetry': a free-slip adiabatic wall, "
+                      "no penetration without no-slip, a mirror plane of the flow)", "adiabatic"),
         "T": temperature("fixed wall temperature"),
         "kappa": WALL_KAPPA,
-    }, f"{name} wall", select="type", variants={"adiabatic": {}, "fixed": {"T": REQUIRED}, "open": {}, "periodic": {}})
+    }, f"{name} wall", select="type", variants={"adiabatic": {}, "fixed": {"T": REQUIRED}, "open": {}, "periodic": {},
+                                          "symmetry": {}})
 
 
 SCHEMA = table({

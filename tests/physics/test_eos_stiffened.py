@@ -9,7 +9,7 @@ from sphcase import material, scene, simulation
 GAMMA, P_INF = 2.0, 12300.0
 T_K = 60.0 + 273.15
 CV = 12500.0 / (1000.0 * T_K)      # p = 200 Pa and c = 5 m/s at rho0 = 1000, T = 60 C (as the Morris tank)
-TABLE = {"law": "stiffened", "gamma": GAMMA, "cv": CV, "p_inf": P_INF}
+TABLE = {"law": "stiffened", "heat_capacity_ratio": GAMMA, "cv": CV, "p_inf": P_INF}
 
 
 def test_pressure_sound_speed_and_inverse_are_the_stiffened_gas_relations():
@@ -30,7 +30,7 @@ def test_pressure_sound_speed_and_inverse_are_the_stiffened_gas_relations():
 
 def test_stiffened_gas_needs_its_keys():
     with pytest.raises(SceneError, match="eos.p_inf"):
-        scene("hydrostatic-tank", eos={"law": "stiffened", "gamma": GAMMA, "cv": CV})
+        scene("hydrostatic-tank", eos={"law": "stiffened", "heat_capacity_ratio": GAMMA, "cv": CV})
     with pytest.raises(SceneError, match="eos.c0"):
         scene("hydrostatic-tank", eos=dict(TABLE, c0=5.0))
 
