@@ -34,6 +34,7 @@ def test_sizes_steps_and_table():
     assert "ns/particle-step" in table and "spread" in table
 
 
+@pytest.mark.slow
 def test_bench_command_with_two_sizes_writes_json(tmp_path):
     out = tmp_path / "bench.json"
     proc = subprocess.run([sys.executable, "-m", "psph", "bench", "--particles", "400,900", "--steps", "2",

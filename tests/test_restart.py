@@ -132,6 +132,7 @@ def test_restart_on_two_ranks_reaches_the_same_state(box):
 
 @pytest.mark.parametrize("options", [["particles.density=continuity", "stabilisers.delta_sph=0.1"],
                                      ["stabilisers.shifting=0.5"]], ids=["continuity+delta", "shifting"])
+@pytest.mark.slow
 def test_restart_with_stabilisers_is_bitwise(box, tmp_path, options):
     """n evolved by the continuity equation (and its rate), shifted positions: all restored."""
     from psph.errors import SceneError
@@ -166,6 +167,7 @@ def test_restart_of_a_conduction_only_run(tmp_path):
     assert_same_final_state(full, part)
 
 
+@pytest.mark.slow
 def test_restart_of_a_periodic_flow_crossing_the_seam(tmp_path):
     """The restored particles are wrapped and their images rebuilt exactly as in the running flow."""
     scene = "poiseuille"

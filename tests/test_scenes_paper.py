@@ -108,6 +108,7 @@ def test_heated_box_runs_to_500_s():
 
 @pytest.mark.parametrize("name,dx,end", [("pipe", 0.04, 20.0), ("rayleigh-benard", 0.04, 20.0),
                                          ("heated-box", 0.05, 20.0), ("solid-conduction", 0.01, 4.0)])
+@pytest.mark.slow
 def test_scene_runs_on_two_ranks(tmp_path, name, dx, end):
     """Coarse and short: the full-size runs are the README figures (docs/FIGURES.md)."""
     out = tmp_path / name
@@ -155,6 +156,7 @@ def time_mean(out, variant, measure):
     return float(np.mean(series(out / variant / "snapshots.h5", measure)[1:]))
 
 
+@pytest.mark.slow
 def test_larger_gamma_limits_compression(tmp_path):
     """Fig. 3: the greater gamma, the less the fluid compresses (max |rho/rho0 - 1| falls)."""
     out, rows = sweep(tmp_path, "--set", "physics.gravity=[0.0,-0.0005]", "--set", "eos.gamma=2,4,7")
@@ -165,6 +167,7 @@ def test_larger_gamma_limits_compression(tmp_path):
     assert mean[0] > 1.5 * mean[1] > 1.5 * 1.2 * mean[2], mean
 
 
+@pytest.mark.slow
 def test_small_c0_sq_lets_gravity_compact_the_fluid(tmp_path):
     """Fig. 4: with a small c0^2 the pressure is too weak against gravity and the fluid packs at
     the bottom: denser bottom than top, lower centre of mass."""
@@ -202,6 +205,7 @@ def test_compare_eos_gives_each_law_its_parameters():
     assert all(sc["particles"]["dx"] == 0.05 for sc in scenes.values())
 
 
+@pytest.mark.slow
 def test_hot_fluid_overturns_with_the_energy_eos_only(tmp_path):
     """Fig. 2 coarse: under the energy law the hot lower fluid rises (its centre of heat climbs);
     under Morris temperature does not enter the pressure and the split only diffuses.
@@ -217,6 +221,7 @@ def test_hot_fluid_overturns_with_the_energy_eos_only(tmp_path):
     assert rise["morris"] < 0.01, coh
 
 
+@pytest.mark.slow
 def test_hot_fluid_rises_from_the_pipe_with_the_energy_eos_only(tmp_path):
     """Fig. 1 coarse: the centre of heat climbs above the pipe under the energy law and sinks
     under Morris. (A weak effect at this resolution: about +0.014 m against -0.011 m in 250 s.)"""
@@ -229,6 +234,7 @@ def test_hot_fluid_rises_from_the_pipe_with_the_energy_eos_only(tmp_path):
     assert (energy[-1] - energy[0]) - (morris[-1] - morris[0]) > 0.015, coh
 
 
+@pytest.mark.slow
 def test_hot_fluid_rises_from_the_heated_wall_with_the_energy_eos_only(tmp_path):
     coh = compare(tmp_path, "heated-box", "particles.dx=0.05", "eos.p_background=2.0", "time.output_interval=50",
                   end=300.0)
@@ -239,6 +245,7 @@ def test_hot_fluid_rises_from_the_heated_wall_with_the_energy_eos_only(tmp_path)
 
 # ------------------------------------------------------------------ eq. (4): the time-step constant
 
+@pytest.mark.slow
 def test_dtconst_finds_the_conduction_constant(tmp_path):
     """The paper's search for the constant of eq. 4 on its solid conduction problem: the value it
     uses (0.25) is stable and converged here; a constant of 1 is not stable."""
@@ -253,6 +260,7 @@ def test_dtconst_finds_the_conduction_constant(tmp_path):
     assert (out / "dtconst.png").is_file()
 
 
+@pytest.mark.slow
 def test_study_commands_report_bad_input_plainly():
     for args, message in ((("compare-eos", "pipe", "--laws", "morris,ideal-gas"), "--laws: unknown law"),
                           (("compare-eos", "pipe", "--set", "eos.law=tait"), "compare-eos chooses the law"),

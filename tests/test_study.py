@@ -158,6 +158,7 @@ def test_study_plate_converges(tmp_path):
     assert 0 < rows[1]["err_max"] < rows[0]["err_max"]
 
 
+@pytest.mark.slow
 def test_study_on_two_ranks_gives_the_same_errors(tmp_path):
     """--np 2 re-runs the study under mpiexec: same rows (the solver is rank-independent), ranks = 2."""
     plate = tmp_path / "plate.toml"
@@ -196,6 +197,7 @@ def test_poiseuille_series_solves_the_flow_equation():
     assert np.abs(u(np.array([0.0, L]), 0.3)).max() < 1e-15
 
 
+@pytest.mark.slow
 def test_study_poiseuille_converges(tmp_path, capsys):
     """Plane Poiseuille flow (periodic x, no-slip plates) converges to the series solution: at 10, 20
     and 40 particles across the gap the steady-state velocity error falls at about order 1.5 (measured

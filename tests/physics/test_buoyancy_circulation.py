@@ -16,6 +16,8 @@ from psph.particles import FLUID
 from psph.scene import load_scene
 from psph.simulation import Simulation
 
+pytestmark = pytest.mark.slow     # long physics runs: left out by ./run test --fast
+
 COARSE = ["particles.dx=0.05", "time.end=200.0", "time.output_interval=25.0"]
 CURES = ["initial.settle_time=100.0", "physics.hydrostatic_reference=true"]
 NO_CURES = ["initial.settle_time=0.0", "physics.hydrostatic_reference=false"]

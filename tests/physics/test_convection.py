@@ -174,6 +174,7 @@ def test_velocity_maxima_of_a_known_field():
 # ------------------------------------------------------------------ a coarse cavity run, both variants
 
 @pytest.mark.parametrize("variant", ["boussinesq", "expansion"])
+@pytest.mark.slow
 def test_coarse_cavity_circulates_hot_side_up(tmp_path, variant, capsys):
     sc = load_scene("cavity", ["flow.rayleigh=1e3", f"flow.buoyancy={variant}", "particles.dx=0.1",
                                "time.end=0.1", "time.output_interval=0.05"])

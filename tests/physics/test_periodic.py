@@ -67,6 +67,7 @@ def test_poiseuille_profile_from_rest_to_steady(tmp_path):
         assert np.abs(snap["vy"][fl]).max() < 3e-3 * u0     # weak compressibility: 0.11 % at 1 s
 
 
+@pytest.mark.slow
 def test_particles_cross_the_seam(tmp_path):
     """Ten times the body force (u0 = 2.5e-4 m/s, the fluid moves most of a period in 3 s): particles
     leave at x = Lx and come back at x = 0; the count, the mass and the x-independence of the flow

@@ -85,6 +85,7 @@ def rise_and_late_speed(sc):
     return warm_height(material(sim)) - y0, late_speed
 
 
+@pytest.mark.slow
 def test_energy_eos_warm_fluid_rises_and_morris_does_not():
     energy = scene("buoyant-blob")
     dx = energy["particles"]["dx"]
