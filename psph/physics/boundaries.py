@@ -51,10 +51,10 @@ def _wall_start(i, owned, kp, data):
 
 @pair_term
 def _wall_pair(acc, li, j, d, r2, kp, data):
-    kernel, h, sigma, support2 = kp
+    kernel, h, sigma, support2, inv_h = kp
     law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy = data
     sw, sp, sv_x, sv_y, sT = acc
-    w = kernel_w(kernel, (r2 ** 0.5) * (1.0 / h), sigma)
+    w = kernel_w(kernel, (r2 ** 0.5) * inv_h, sigma)
     return (sw + w, sp + (p[j] + rho[j] * (gravity[0] * d[0] + gravity[1] * d[1])) * w, sv_x + vx[j] * w,
             sv_y + vy[j] * w, sT + T[j] * w)
 

@@ -11,15 +11,15 @@ from psph.sph.pairs import pair_loop, pair_term
 # --- summation: n_i = sum_j W_ij, each pair once (W_ij added to both particles); data = (n,)
 @pair_term
 def _summation_start(i, owned, kp, data):
-    kernel, h, sigma, support2 = kp
+    kernel, h, sigma, support2, inv_h = kp
     n, = data
     return n[i] + kernel_w(kernel, 0.0, sigma) if owned else 0.0
 
 
 @pair_term
 def _summation_pair(li, j, d, r2, kp, data):
-    kernel, h, sigma, support2 = kp
-    return kernel_w(kernel, (r2 ** 0.5) * (1.0 / h), sigma)
+    kernel, h, sigma, support2, inv_h = kp
+    return kernel_w(kernel, (r2 ** 0.5) * inv_h, sigma)
 
 
 @pair_term
@@ -84,10 +84,10 @@ def _rate_start(i, owned, kp, data):
 
 @pair_term
 def _rate_pair(total, li, j, d, r2, kp, data):
-    kernel, h, sigma, support2 = kp
+    kernel, h, sigma, support2, inv_h = kp
     diffusion, kind, vx, vy, n, dndt = data
     i = li
-    F = kernel_f(kernel, (r2 ** 0.5) * (1.0 / h), sigma, h)
+    F = kernel_f(kernel, (r2 ** 0.5) * inv_h, sigma, h)
     total += ((vx[i] - vx[j]) * d[0] + (vy[i] - vy[j]) * d[1]) * F
     if diffusion > 0.0:
         total += density_diffusion_pair(diffusion, F, n[i], n[j])

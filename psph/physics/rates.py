@@ -51,11 +51,11 @@ def _start(i, owned, kp, data):
 
 @pair_term
 def _pair(li, j, d, r2, kp, data):
-    kernel, h, sigma, support2 = kp
+    kernel, h, sigma, support2, inv_h = kp
     do_momentum, do_conduction, viscous_scale, eta2 = data[0]
     kind, seen_vx, seen_vy, inv_n2, n, p, mu, T, kappa, ax, ay, dUdt = data[1]
     vxi, vyi, inv_ni2, pi_term, mu_i, kappa_i, T_i, n_i = li
-    F = kernel_f(kernel, (r2 ** 0.5) * (1.0 / h), sigma, h)
+    F = kernel_f(kernel, (r2 ** 0.5) * inv_h, sigma, h)
     px = 0.0
     py = 0.0
     q = 0.0

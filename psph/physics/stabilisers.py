@@ -61,9 +61,9 @@ def _shift_start(i, owned, kp, data):
 
 @pair_term
 def _shift_pair(acc, li, j, d, r2, kp, data):
-    kernel, h, sigma, support2 = kp
+    kernel, h, sigma, support2, inv_h = kp
     coefficient, anti_clumping, inv_w_dx, max_shift, region, x0, kind, x, y, m, n, rho0, sx, sy = data
-    q = (r2 ** 0.5) * (1.0 / h)
+    q = (r2 ** 0.5) * inv_h
     F = kernel_f(kernel, q, sigma, h)
     ratio = kernel_w(kernel, q, sigma) * inv_w_dx
     ratio2 = ratio * ratio

@@ -55,6 +55,12 @@ GEOMETRY = {2: dict(POINT=point2, DISPLACEMENT=displacement2, UPPER=upper_segmen
                     SEGMENTS=3)}
 
 
+@pair_term
+def with_inverse_h(kp):
+    """The hooks' kernel parameters: kp = (kernel, h, sigma, support2) and 1/h, divided once per pass."""
+    return kp[0], kp[1], kp[2], kp[3], 1.0 / kp[1]
+
+
 # --------------------------------------------------------------------------- default hooks
 @pair_term
 def always(i, data):
@@ -87,7 +93,8 @@ def largest_of(total, value):
 
 
 # --------------------------------------------------------------------------- the two loops
-def each_pair_once(i0, i1, nb, kp, pos, data):
+def each_pair_once(i0, i1, nb, kernel_params, pos, data):
+    kp = with_inverse_h(kernel_params)
     support2 = kp[SUPPORT2]
     for i in range(0, i1):
         b1, a2, b2 = UPPER(nb, i)           # noqa: F821 (hooks: globals of each specialised copy)
@@ -119,7 +126,8 @@ def each_pair_once(i0, i1, nb, kp, pos, data):
             FINISH(i, acc, data)            # noqa: F821
 
 
-def gather(i0, i1, nb, kp, pos, data):
+def gather(i0, i1, nb, kernel_params, pos, data):
+    kp = with_inverse_h(kernel_params)
     support2 = kp[SUPPORT2]
     total = INITIAL()                       # noqa: F821
     for i in range(i0, i1):
@@ -157,7 +165,8 @@ def pair_loop(loop: str, name: str, module_file: str, dim: int = 2, **hooks):
     Hooks of gather: START, PAIR(acc, li, j, d, r2, kp, data) -> acc, FINISH(i, acc, data) -> value;
     optional ACTIVE, ACCEPTS(j, data) -> bool, SKIP(i, data), LOAD, INITIAL() and REDUCE(total, value).
     name: unique per combination (the cache entry); module_file: the file defining the hooks (__file__).
-    Call the result as loop(i0, i1, nb, kp, pos, data), pos a tuple of coordinate arrays.
+    Call the result as loop(i0, i1, nb, kp, pos, data), pos a tuple of coordinate arrays; the hooks get
+    kp with 1/h appended: (kernel, h, sigma, support2, inv_h).
     """
     key = (loop, name, dim)
     if key in _built:
