@@ -43,7 +43,8 @@ class Simulation:
     """One run of a scene on ``comm``'s ranks.
 
     out_dir: where output goes (claimed for the run, psph.io.rundir; overwrite=False refuses a
-    directory that holds a run already, as the command line does without --overwrite); restart: a psph.io.restart.RestartPoint to continue from (None: start at
+    directory that holds a run already, as the command line does without --overwrite); restart: a
+    psph.io.restart.RestartPoint to continue from (None: start at
     t = 0); settle=False: leave out the settling phase (initial.settle_time; psph check shows
     its estimate, settle_plan, and the unsettled state's limits).
     """
@@ -351,7 +352,8 @@ class Simulation:
                                     **self.domain.stats()))
         steps = max(self.steps_run, 1)
         log = dict(scene=self.scene["name"], status=status, message=message, ranks=comm.size,
-                   physics=self.physics, pipeline=self.pipeline.names(), particles=dict(self.counts, total=self.n_total),
+                   physics=self.physics, pipeline=self.pipeline.names(),
+                   particles=dict(self.counts, total=self.n_total),
                    steps=self.steps_run, simulated_time=self.state.t, wall_seconds=self.wall_seconds,
                    particle_steps_per_second=self.n_total * self.steps_run / max(self.wall_seconds, 1e-12),
                    kernels=timers, rebalances=self.domain.rebalances, per_rank=per_rank,
@@ -467,12 +469,14 @@ class DiagnosticsOutput(RunObserver):
         point = sim.restart
 
         def start():
-            self.csv = DiagnosticsCSV(path) if point is None else restarts.reopen_diagnostics(path, point.diagnostics_rows)
+            self.csv = (DiagnosticsCSV(path) if point is None
+                        else restarts.reopen_diagnostics(path, point.diagnostics_rows))
         on_rank0(self.comm, start, lambda exc: writer.output_error(exc, path))
 
     def output(self, sim, index, row, checkpoint):
         if not checkpoint:
-            on_rank0(self.comm, lambda: self.csv.write_row(row), lambda exc: self.writer.output_error(exc, self.csv.path))
+            on_rank0(self.comm, lambda: self.csv.write_row(row),
+                     lambda exc: self.writer.output_error(exc, self.csv.path))
 
 
 class RunLogOutput(RunObserver):

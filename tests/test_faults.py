@@ -24,7 +24,7 @@ from psph.io.snapshots import list_steps, read_snapshot
 
 ROOT = Path(__file__).resolve().parents[1]
 
-from test_restart import BOX as RESTART_BOX, env as restart_env
+from test_restart import BOX as RESTART_BOX, env as restart_env  # noqa: E402
 
 # test_restart's box at a finer spacing, longer: 400 fluid particles, walls, heat and motion,
 # about 3500 steps to t = 30 s, a few seconds' work.
