@@ -115,7 +115,8 @@ def test_plan_solid_conduction_predicts_and_verifies(tmp_path, capsys):
     assert bill["wall_s"] > 0 and bill["cpu_s"] > 0
     # the snapshot files hold at least the float64 fields x, y, vx, vy, rho, p, T, U, m of each particle
     assert result["cost"]["bytes_per_particle_snapshot"] > 9 * 8
-    assert bill["disk_bytes"] == pytest.approx(bill["particles"] * bill["snapshots"] * result["cost"]["bytes_per_particle_snapshot"])
+    per_snapshot = result["cost"]["bytes_per_particle_snapshot"]
+    assert bill["disk_bytes"] == pytest.approx(bill["particles"] * bill["snapshots"] * per_snapshot)
     assert "percent of the temperature step 40 C" in text and "observed order" in text
     assert re.search(r"plan: dx = [0-9.e-]+ m \(\d+ cells across 0.102 m\), kernel cubic, dt-safety 0.25", text)
     verified = result["verify"]
@@ -152,7 +153,8 @@ def test_plan_richardson_extrapolates_a_scalar_to_the_exact_value(tmp_path, caps
     f*), at an order between 1 and 3."""
     scene = tmp_path / "plate.toml"
     scene.write_text(PLATE_TOML)
-    rc, text, err = run_plan(capsys, scene, "--measure", "T-max", "--dx", "0.01,0.008333333333333333,0.007142857142857143",
+    rc, text, err = run_plan(capsys, scene, "--measure", "T-max",
+                             "--dx", "0.01,0.008333333333333333,0.007142857142857143",
                              "--end-time", "10", "--target", "0.1", "--out", tmp_path / "p")
     assert rc == 0, err
     (group,) = json.loads((tmp_path / "p" / "plan.json").read_text())["groups"]
@@ -191,7 +193,8 @@ def readme_plan_commands():
 def test_readme_plan_commands_run_with_smaller_arguments(tmp_path, capsys):
     commands = readme_plan_commands()
     scenes = [c[0] for c in commands]
-    assert {"solid-conduction", "poiseuille", "cavity"} <= set(scenes) and all(scenes.count(s) == 2 for s in set(scenes))
+    assert {"solid-conduction", "poiseuille", "cavity"} <= set(scenes)
+    assert all(scenes.count(s) == 2 for s in set(scenes))
     outs, seen = {}, {}
     for args in commands:
         scene = args[0]

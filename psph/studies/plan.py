@@ -16,7 +16,8 @@ particles from the layout, steps from the time-step limits at the start (as `che
 times the ladder's measured ratio of steps taken to that estimate, wall time as particles x steps
 times the wall time per particle-step of the ladder's run with the most particle-steps (its CPU time
 per particle-step gives the wall time on cores nothing else runs on; the per-step overhead of a
-small ladder puts both on the safe side when the plan is much larger), memory per rank from this process's baseline plus the benchmark's measured bytes per particle, and
+small ladder puts both on the safe side when the plan is much larger), memory per rank from this
+process's baseline plus the benchmark's measured bytes per particle, and
 snapshot disk from the ladder's measured bytes per particle per snapshot. The ladder runs on the
 ranks the plan runs on (--np N), so its rates are N-rank rates; a --from-study ladder timed on other
 ranks is scaled by --efficiency (an assumption, printed). --budget caps the wall time: past it the
@@ -550,7 +551,8 @@ def plan_from_rows(args, comm, base, keys, rows, measure, target_value, percent,
                      scale=scale if percent else None,
                      ladder=[dict(dx=r["dx"], particles=r["particles"], steps=r["steps"], wall_s=r["wall_s"],
                                   cpu_s=r.get("cpu_s", math.nan),
-                                  error=ladder_errors.get(r["dx"], math.nan)) for r in sorted(grp, key=lambda r: -r["dx"])])
+                                  error=ladder_errors.get(r["dx"], math.nan))
+                                  for r in sorted(grp, key=lambda r: -r["dx"])])
         if model.p <= 0:
             entry["unreachable"] = (f"the error does not fall as dx falls (observed order {model.p:.2f}): "
                                     f"no spacing reaches it with {kernel}, dt-safety {safety:g}")
@@ -578,7 +580,8 @@ def plan_from_rows(args, comm, base, keys, rows, measure, target_value, percent,
     result = dict(scene=base["name"], measure=measure.name, label=measure.label, units=measure.units,
                   target=args.target, percent=percent, end_time=end_time, ranks=ranks, ladder_ranks=ladder_ranks,
                   load_average=list(load), budget_s=budget if math.isfinite(budget) else None,
-                  cost=dict(per_particle_step_s=cost.per_particle_step, cpu_per_particle_step_s=cost.cpu_per_particle_step,
+                  cost=dict(per_particle_step_s=cost.per_particle_step,
+                            cpu_per_particle_step_s=cost.cpu_per_particle_step,
                             steps_ratio=cost.steps_ratio,
                             efficiency=efficiency if ranks != ladder_ranks else None,
                             bytes_per_particle_snapshot=cost.bytes_per_particle_snapshot,
@@ -635,7 +638,8 @@ def report(result, measure, L, budget, cost, snapshots):
     how = ("percent of " + (measure.scale_text or f"the extrapolated value |f*| = {abs(first['extrapolated']):.6g}"
                             f"{_units(measure)}")) if result["percent"] else (
         "in the error's units" + (f" ({measure.units})" if measure.units else " (relative error)"))
-    print(f"target: {measure.label} <= {_err(first['target'], measure, first['scale'])} (--target {result['target']}: {how})")
+    print(f"target: {measure.label} <= {_err(first['target'], measure, first['scale'])} "
+          f"(--target {result['target']}: {how})")
     lo, hi = result["load_average"]
     if math.isfinite(lo):
         print(f"ladder timed at a load average of {lo:.2f} (start) and {hi:.2f} (end) on a machine of "
@@ -675,7 +679,8 @@ def report(result, measure, L, budget, cost, snapshots):
             print(f"plan: the target is out of reach within the budget {format_duration(budget)}: the cheapest "
                   f"setting that reaches it needs {format_duration(best['bill']['wall_s'])}"
                   + (f"; the budget buys dx = {buys['bill']['dx']:.5g} m ({buys['cells']} cells, {best['kernel']}, "
-                     f"dt-safety {best['dt_safety']:g}) with a predicted error of {_err(buys['error'], measure, best['scale'])}"
+                     f"dt-safety {best['dt_safety']:g}) with a predicted error of "
+                     f"{_err(buys['error'], measure, best['scale'])}"
                      if buys else "; the budget buys none of the planned settings"))
         return
     bill = chosen["bill"]
