@@ -1,54 +1,100 @@
 """Command line: `python -m psph CASE` (= `python -m psph case CASE`), list, check, plot, bench."""
 import argparse
+import math
 import os
 import sys
 
-from psph.errors import BlowUp, Interrupted, PsphError
+from psph.errors import BlowUp, Interrupted, PsphError, UsageError
 
 COMMANDS = ("case", "list", "check", "plot", "bench", "study", "sweep", "compare-eos", "dtconst", "measure", "plan")
 EXIT_INPUT, EXIT_BLOWUP, EXIT_CRASH = 2, 3, 1
-# Largest eq. (4) constant measured stable (tests/stability): leapfrog with motion off is
-# forward Euler in U, stable up to ~0.353 for the cubic kernel at h/dx = 1.3 (the paper: 0.5).
-CONDUCTION_STABLE = 0.35
 
 
-def _add_scene_args(p):
-    p.add_argument("scene", help="built-in scene name (see `list`) or path to a scene .toml file")
+DEMO = "demo"
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that raises UsageError instead of printing and exiting, so a bad command line is
+    reported once (rank 0) with exit code 2 like any other bad input; help prints on rank 0 only."""
+    speaks = True
+
+    def error(self, message):
+        raise UsageError(f"{message} (see `{self.prog} --help`)")
+
+    def _print_message(self, message, file=None):
+        if _Parser.speaks:
+            super()._print_message(message, file)
+
+
+def _count(minimum):
+    """argparse type: an integer >= minimum (a count of ranks, steps, snapshots...)."""
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum} (got {value})")
+        return value
+    return parse
+
+
+def _positive_number(text):
+    """argparse type: a finite number > 0 (no nan, inf, zero or negative times and tolerances)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0 (got {text})")
+    return value
+
+
+def _add_scene_args(p, default=None):
+    if default:
+        p.add_argument("scene", nargs="?", default=default,
+                       help=f"built-in scene name (see `list`) or path to a scene .toml file (default: {default})")
+    else:
+        p.add_argument("scene", help="built-in scene name (see `list`) or path to a scene .toml file")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene value, e.g. --set eos.gamma=4 (repeatable)")
 
 
 def parser(prog="psph"):
     """prog: the name the user typed, "psph" (console script) or "python -m psph" (psph/__main__.py)."""
-    ap = argparse.ArgumentParser(prog=prog, description="psph: parallel SPH for heat-driven flow")
+    ap = _Parser(prog=prog, description="psph: parallel SPH for heat-driven flow. Without a command, this "
+                 f"help; `{prog} case` with no scene runs the small demo scene into out/demo.")
     sub = ap.add_subparsers(dest="command")
-    p = sub.add_parser("case", help=f"run a scene (the default command: `{prog} CASE`)")
-    _add_scene_args(p)
-    p.add_argument("--out", help="output directory (default out/<scene name>)")
-    p.add_argument("--end-time", type=float, help="simulated end time in s (overrides time.end)")
+    p = sub.add_parser("case", help=f"run a scene (the default command: `{prog} CASE`; no scene: the demo)")
+    _add_scene_args(p, default=DEMO)
+    p.add_argument("--out", help="output directory, created with its parents (default out/<scene name made a "
+                   "safe directory name>)")
+    p.add_argument("--end-time", type=_positive_number, help="simulated end time in s (overrides time.end)")
     p.add_argument("--no-progress", action="store_true", help="do not show progress")
     p.add_argument("--no-plot", action="store_true",
                    help="do not draw the final field PNG (T_final.png; speed_final.png "
                    "for a flow at uniform temperature)")
     p.add_argument("--restart", metavar="OUT", help="continue the run in OUT from its last complete snapshot "
-                   "(any number of ranks) and append to OUT; use the same scene and --set values")
+                   "(any number of ranks) and append to OUT (or OUT/snapshots.h5); use the same scene and --set values")
     p.add_argument("--overwrite", action="store_true", help="replace the run already in the output directory")
     sub.add_parser("list", help="list the built-in scenes")
-    p = sub.add_parser("check", help="validate a scene and show particles, physics and time-step limits")
-    _add_scene_args(p)
+    p = sub.add_parser("check", help="validate a scene and show particles, physics, time-step limits and cost")
+    _add_scene_args(p, default=DEMO)
+    p.add_argument("--np", type=_count(1), default=1, help="ranks the run will use (for the memory and "
+                   "wall-time estimates; default 1)")
     p = sub.add_parser("plot", help="draw a snapshot as a PNG")
     p.add_argument("out", help="a run's output directory (or its snapshots.h5)")
     p.add_argument("--field", default="T", choices=["T", "speed", "p", "rho"])
     p.add_argument("--step", type=int, default=-1, help="output index (default: last)")
-    p.add_argument("--png", help="PNG path (default OUT/<field>_<step>.png)")
+    p.add_argument("--png", help="PNG path (default OUT/<field>_<step>.png); missing directories are created")
     p = sub.add_parser("bench", help="benchmark the heated-box step")
     p.add_argument("--particles", default="40000",
                    help="fluid particles; several sizes comma-separated print the O(N) table")
     p.add_argument("--scaling", action="store_true", help="the O(N) table at 10000,40000,160000,640000")
-    p.add_argument("--steps", type=int, default=50)
-    p.add_argument("--repeat", type=int, default=3, help="timed blocks of STEPS steps; the fastest counts")
+    p.add_argument("--steps", type=_count(1), default=50)
+    p.add_argument("--repeat", type=_count(1), default=3, help="timed blocks of STEPS steps; the fastest counts")
     p.add_argument("--json", help="write the results as JSON here")
-    p.add_argument("--np", type=int, default=2, help="also run on this many ranks (1: one rank only)")
+    p.add_argument("--np", type=_count(1), default=2, help="also run on this many ranks (1: one rank only)")
     p.add_argument("--peer", choices=["pysph"], help="also measure this code in the same run (its own example at the "
                    "same size, one core) and print the two side by side")
     p = sub.add_parser("study", help="convergence/cost study of a scene over dx x kernel x dt-safety")
@@ -57,10 +103,10 @@ def parser(prog="psph"):
     p.add_argument("--kernel", help="kernels, comma-separated: cubic,wendland (default: the scene's)")
     p.add_argument("--dt-safety", help="time-step safety constants, comma-separated: time.conduction with "
                    "motion off, time.cfl and time.force with motion (default: the scene's)")
-    p.add_argument("--end-time", type=float,
+    p.add_argument("--end-time", type=_positive_number,
                    help="simulated end time in s (default: time.end, cut to the reference's limit)")
     p.add_argument("--out", help="output directory (default out/study-<scene name>)")
-    p.add_argument("--np", type=int, default=1, help="ranks for every run (re-runs the study under mpiexec)")
+    p.add_argument("--np", type=_count(1), default=1, help="ranks for every run (re-runs the study under mpiexec)")
     p = sub.add_parser("plan", help="the cheapest setting predicted to reach an accuracy, with its cost",
                        description="Run a small ladder of coarse settings (or read a study.csv), fit error = C dx^p "
                        "(or Richardson-extrapolate a scalar measure where no reference exists) and print the "
@@ -75,13 +121,13 @@ def parser(prog="psph"):
     p.add_argument("--kernel", help="ladder kernels, comma-separated (default: the scene's)")
     p.add_argument("--dt-safety", help="ladder time-step safety constants, comma-separated (as in study)")
     p.add_argument("--from-study", metavar="CSV", help="take the ladder from this study.csv instead of running it")
-    p.add_argument("--end-time", type=float, help="simulated end time in s (default as in study)")
+    p.add_argument("--end-time", type=_positive_number, help="simulated end time in s (default as in study)")
     p.add_argument("--budget", help="wall-time budget, e.g. 90s, 30m, 2h (default: none)")
     p.add_argument("--efficiency", type=float, help="parallel efficiency assumed when a --from-study ladder was "
                    "timed on other ranks than --np (default 0.9)")
     p.add_argument("--verify", action="store_true", help="run the planned setting and report error and wall time")
     p.add_argument("--out", help="output directory (default out/plan-<scene name>)")
-    p.add_argument("--np", type=int, default=1, help="ranks for the ladder, the prediction and --verify")
+    p.add_argument("--np", type=_count(1), default=1, help="ranks for the ladder, the prediction and --verify")
     p = sub.add_parser("sweep", help="run a scene once per value of one key and draw the runs side by side",
                        description="Run SCENE once per value of one key (the sweep axis), each into "
                        "OUT/<key>-<value>/, then draw OUT/sweep.png (last snapshots on one colour scale, titled "
@@ -93,7 +139,7 @@ def parser(prog="psph"):
     p.add_argument("--sweep", action="append", default=[], metavar="KEY=V1,V2,...",
                    help="the sweep axis, e.g. --sweep eos.c0_sq=0.005,0.01,0.05 (or give it as --set)")
     p.add_argument("--out", help="output directory (default out/sweep-<scene>-<key>)")
-    p.add_argument("--end-time", type=float, help="simulated end time in s for every run (overrides time.end)")
+    p.add_argument("--end-time", type=_positive_number, help="simulated end time in s for every run (overrides time.end)")
     p.add_argument("--field", default="T", choices=["T", "speed", "p", "rho"], help="field drawn (default T)")
     p.add_argument("--plot-only", action="store_true",
                    help="do not run: redraw the figure and table from the runs already in OUT")
@@ -107,7 +153,7 @@ def parser(prog="psph"):
     _add_scene_args(p)
     p.add_argument("--laws", default="morris,tait,energy", help="comma-separated laws (default morris,tait,energy)")
     p.add_argument("--out", help="output directory (default out/compare-eos-<scene>)")
-    p.add_argument("--end-time", type=float, help="simulated end time in s (overrides time.end)")
+    p.add_argument("--end-time", type=_positive_number, help="simulated end time in s (overrides time.end)")
     p.add_argument("--field", default="T", choices=["T", "speed", "p", "rho"], help="field drawn (default T)")
     p.add_argument("--plot-only", action="store_true",
                    help="do not run: redraw the figure and table from the runs already in OUT")
@@ -122,11 +168,11 @@ def parser(prog="psph"):
                    help="override a scene value (repeatable)")
     p.add_argument("--constants", default="0.1,0.2,0.25,0.3,0.35,0.4,0.5,0.75,1.0",
                    help="constants C to try, comma-separated (default 0.1,0.2,0.25,0.3,0.35,0.4,0.5,0.75,1.0)")
-    p.add_argument("--reference", type=float, default=0.02, help="C of the reference run (default 0.02)")
-    p.add_argument("--tolerance", type=float, default=0.01,
+    p.add_argument("--reference", type=_positive_number, default=0.02, help="C of the reference run (default 0.02)")
+    p.add_argument("--tolerance", type=_positive_number, default=0.01,
                    help="converged if max |T - T_ref| <= this fraction of the T range (default 0.01)")
     p.add_argument("--out", help="output directory (default out/dtconst-<scene>)")
-    p.add_argument("--end-time", type=float, help="simulated end time in s (overrides time.end)")
+    p.add_argument("--end-time", type=_positive_number, help="simulated end time in s (overrides time.end)")
     p.add_argument("--no-progress", action="store_true", help="do not show progress")
     p = sub.add_parser("measure", help="cavity measures of a run: Nusselt number, mid-line velocity maxima",
                        description="Measure heated-cavity runs from their snapshots (psph.studies.measures): the "
@@ -136,7 +182,7 @@ def parser(prog="psph"):
     p.add_argument("out", nargs="+", help="run output directories (or their snapshots.h5)")
     p.add_argument("quantity", choices=["nusselt", "velocity", "all"])
     p.add_argument("--step", type=int, default=-1, help="output index (default: last complete)")
-    p.add_argument("--average", type=int, default=1, help="average over this many snapshots ending at --step")
+    p.add_argument("--average", type=_count(1), default=1, help="average over this many snapshots ending at --step")
     p.add_argument("--history", action="store_true", help="one line per snapshot instead (is it steady?)")
     p.add_argument("--csv", help="write the table here")
     p.add_argument("--png", help="draw the errors against de Vahl Davis here")
@@ -148,20 +194,21 @@ def main(argv=None, prog="psph"):
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] not in COMMANDS and not argv[0].startswith("-"):
         argv = ["case"] + argv
-    args = parser(prog).parse_args(argv)
-    if args.command is None:
-        parser(prog).print_help()
-        return EXIT_INPUT
-    comm = None
+    comm = args = None
     try:
         from psph.parallel import Comm
         comm = Comm()
-        ranks = getattr(args, "np", 1) if args.command != "bench" else 1
-        if ranks < 1:
-            raise PsphError(f"--np: must be >= 1 (got {ranks})")
+        _Parser.speaks = comm.rank == 0
+        args = parser(prog).parse_args(argv)
+        if args.command is None:
+            parser(prog).print_help()
+            return 0
+        # check takes --np for its estimates only; bench launches its own multi-rank job
+        ranks = getattr(args, "np", 1) if args.command not in ("bench", "check") else 1
         if ranks > 1 and comm.size == 1:
             from psph.parallel import launch
             return launch.rerun(ranks, argv)
+        comm.root_verdict(_prepare_output_files, args)
         return COMMAND_FUNCS[args.command](args, comm)
     except Interrupted as e:
         again = f"; continue with: {_continue_command(args, e.out)}" if e.out and args.command == "case" else ""
@@ -179,6 +226,14 @@ def main(argv=None, prog="psph"):
         if comm is not None and comm.size > 1:
             comm.abort(130)
         return 130
+    except ArithmeticError as e:
+        # values each in range whose combination still overflows or divides by zero on some rank
+        # (the rest may be waiting in a collective call: end the job)
+        sys.stderr.write(f"psph: error: a quantity derived from the scene's values is out of range ({e}); "
+                         "use values of a physical size\n")
+        if comm is not None and comm.size > 1:
+            comm.abort(EXIT_INPUT)
+        return EXIT_INPUT
     except Exception:
         import traceback
         rank = comm.rank if comm else 0
@@ -200,6 +255,18 @@ def _continue_command(args, out) -> str:
     return shlex.join(words + ["--restart", str(out)])
 
 
+OUTPUT_FILE_OPTIONS = ("png", "csv", "json")   # options naming a file a command writes
+
+
+def _prepare_output_files(args):
+    """Every --png/--csv/--json file can be written: its directory is created, or a clear refusal."""
+    from psph.io import paths
+    for name in OUTPUT_FILE_OPTIONS:
+        value = getattr(args, name, None)
+        if value is not None:
+            paths.make_parent(paths.check_output_file(value, f"--{name}"))
+
+
 def _say(comm, msg):
     if comm is None or comm.rank == 0:
         print(msg, file=sys.stderr, flush=True)
@@ -215,12 +282,40 @@ def cmd_list(args, comm):
     return 0
 
 
-def cmd_check(args, comm):
+def _say_all(kind, lines):
+    for line in lines:
+        print(f"psph: {kind}: {line}", file=sys.stderr, flush=True)
+
+
+def _load_checked(args, ranks):
+    """Rank 0's judgement of a scene before any rank builds it: the scene with --set (and
+    --end-time) applied, its notes said, refused if it cannot fit in memory; its particle estimate."""
     from psph.scene import load_scene
+    from psph.scene.budget import check_geometry, check_memory
+    notes = []
+    scene = load_scene(args.scene, args.overrides, notes)
+    if getattr(args, "end_time", None) is not None:
+        scene["time"]["end"] = args.end_time
+        scene["time"]["output_interval"] = min(scene["time"]["output_interval"], args.end_time)
+    _say_all("note", notes)
+    counts = check_memory(scene, ranks)
+    _say_all("warning", check_geometry(scene))
+    return scene, counts
+
+
+def _warn_constants(scene, sim):
+    from psph.scene.budget import unstable_constants
+    if sim.physics["heat"] or sim.physics["motion"]:
+        return unstable_constants(scene)
+    return []
+
+
+def cmd_check(args, comm):
+    from psph.scene.budget import MAX_STEPS, PARTICLE_STEPS_PER_SECOND, run_cost, snapshot_bytes_per_particle
     from psph.scene.tomlio import dumps
     from psph.simulation import Simulation
     from psph import timestep
-    scene = load_scene(args.scene, args.overrides)
+    scene, _ = comm.root_verdict(_load_checked, args, args.np)
     sim = Simulation(scene, comm, settle=False)
     if comm.rank == 0:
         print("# resolved scene")
@@ -246,38 +341,59 @@ def cmd_check(args, comm):
         for k, v in sim.state.limits.items():
             mark = "  <- binds" if k == name else ""
             print(f"  {k:<11} {v:.6g} s{mark}" if v != float("inf") else f"  {k:<11} (not applicable)")
-        if sim.physics["heat"] and scene["time"]["conduction"] > CONDUCTION_STABLE:
-            print(f"  warning: time.conduction = {scene['time']['conduction']:g} is above "
-                  f"{CONDUCTION_STABLE:g}, where the conduction step was measured to become unstable; "
-                  "the run will stop with a blow-up message if it does")
-        steps = scene["time"]["end"] / value
-        print(f"  dt = {value:.6g} s ({name}); about {steps:.0f} steps to t = {scene['time']['end']:g} s")
+        for line in _warn_constants(scene, sim):
+            print(f"  warning: {line}")
+        fixed = float(scene["time"]["dt"])
+        dt, source = (fixed, "time.dt, fixed") if fixed > 0 else (value, name)
+        cost = run_cost(scene, dt, sim.n_total, args.np)
+        print("# cost (estimates)")
+        print(f"  dt = {dt:.6g} s ({source}); about {cost['steps']:.0f} steps to t = {scene['time']['end']:g} s"
+              + (f", cut to time.max_steps = {scene['time']['max_steps']}" if scene["time"]["max_steps"] else ""))
         if sim.settle_note():
             print(f"  {sim.settle_note()}")
+        print(f"  {cost['snapshots']} snapshots of {sim.n_total} particles x {snapshot_bytes_per_particle()} B: "
+              f"about {_bytes(cost['output_bytes'])} in snapshots.h5")
+        print(f"  wall time about {cost['wall_seconds']:.3g} s on {args.np} rank(s): an estimate from "
+              f"{PARTICLE_STEPS_PER_SECOND:.3g} particle-steps/s per rank (measured for the heated box; "
+              f"scenes differ); a run is refused past {MAX_STEPS:.0e} steps")
+        for line in cost["warnings"]:
+            print(f"  warning: {line}")
     return 0
 
 
+def _bytes(n) -> str:
+    return f"{n / 1e6:.4g} MB" if n < 1e9 else f"{n / 1e9:.4g} GB"
+
+
+def _plan_case(args, ranks):
+    """Everything about a run that can be refused, judged on rank 0 before any rank starts work:
+    the scene, the output directory (a file, a system path, unwritable: refused; missing parents
+    are created when the run starts), the restart directory, the memory the particles need."""
+    from psph.io import paths
+    scene, _ = _load_checked(args, ranks)
+    if args.restart is not None:
+        run_dir = paths.run_directory(args.restart)
+        if args.out is not None and os.path.abspath(args.out) != os.path.abspath(run_dir):
+            raise PsphError(f"--out {args.out}: a restart appends to the run it continues ({run_dir}); "
+                            "drop --out")
+        out = run_dir
+    else:
+        out = args.out if args.out is not None else paths.default_out(scene["name"])
+    paths.check_output_dir(out, "--restart" if args.restart is not None else "--out")
+    return scene, out
+
+
 def cmd_case(args, comm):
-    from psph.scene import load_scene
     from psph.simulation import Simulation
-    scene = load_scene(args.scene, args.overrides)
-    if args.end_time is not None:
-        if args.end_time <= 0:
-            raise PsphError(f"--end-time: must be > 0 (got {args.end_time})")
-        scene["time"]["end"] = args.end_time
-        scene["time"]["output_interval"] = min(scene["time"]["output_interval"], args.end_time)
-    out = args.out or os.path.join("out", scene["name"])
+    scene, out = comm.root_verdict(_plan_case, args, comm.size)
     point = None
     if args.restart:
         from psph.io.restart import load_restart
-        if args.out and os.path.abspath(args.out) != os.path.abspath(args.restart):
-            raise PsphError(f"--out {args.out}: a restart appends to the run it continues ({args.restart}); "
-                            "drop --out")
-        out = args.restart
         point = load_restart(out)
     sim = Simulation(scene, comm, out_dir=out, progress=not args.no_progress, restart=point,
                      overwrite=args.overwrite)
     if comm.rank == 0:
+        _say_all("warning", _warn_constants(scene, sim))
         if point is not None:
             print(f"restart from {point.path} Step#{point.index}: t = {point.time:.6g} s, step {point.step} "
                   f"(written on {point.ranks} rank(s))", flush=True)

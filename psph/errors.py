@@ -5,6 +5,12 @@
 class PsphError(Exception):
     """Base of all user-facing errors; str() is the complete message."""
 
+    @staticmethod
+    def rebuilt(kind: str, message: str) -> "PsphError":
+        """The error another rank raised (its class name and message), for this rank to raise too."""
+        cls = {c.__name__: c for c in (InputError, UsageError)}.get(kind, PsphError)
+        return cls(message)
+
 
 class SceneError(PsphError):
     """Bad scene input. `path` is the dotted field path (e.g. "eos.gamma",
@@ -43,3 +49,7 @@ class Interrupted(PsphError):
         self.signal_number = signal_number
         self.out = out
         super().__init__(message)
+
+
+class UsageError(PsphError):
+    """A malformed command line (what argparse reports): printed once with the usage line."""

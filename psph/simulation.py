@@ -30,6 +30,7 @@ from psph.particles import BODY, FLUID, KIND_NAMES, SNAPSHOT_FIELDS, WALL
 from psph.physics import eos
 from psph.physics.integrate import CAUSES
 from psph.pipeline import State, build_pipeline, build_settle_pipeline, scene_physics
+from psph.scene import budget
 from psph.scene.layout import build_layout, geometry
 from psph.scene.tomlio import dumps as scene_to_toml
 from psph.versions import software_versions
@@ -58,6 +59,7 @@ class Simulation:
             if out_dir else None
 
     def _build(self, scene, comm, restart, settle):
+        comm.root_verdict(budget.check_memory, scene, comm.size)   # before anything scales with the particles
         geo = geometry(scene)
         kernel = KERNELS[scene["particles"]["kernel"]]
         support = SUPPORT * geo.h
@@ -115,6 +117,8 @@ class Simulation:
         if fixed > 0 and fixed > value:
             raise PsphError(f"time.dt: {fixed:g} s cannot be stable: the {name} limit is {value:.4g} s; "
                             f"use time.dt <= {value:.4g} or time.dt = 0 for automatic steps")
+        budget.check_limits(self.scene, self.state.limits)   # no limit overflowed to 0 or nan
+        budget.check_steps(self.scene, fixed if fixed > 0 else value, name)   # the run can finish
 
     # --- settling ---------------------------------------------------------------------------
     def _plan_settling(self):
@@ -181,6 +185,9 @@ class Simulation:
         simulated time moves. BlowUp (on every rank together) if the state became unphysical."""
         s, pipe = self.state, self.stepping
         s.dt = self.next_dt(t_target)
+        if not s.t + s.dt > s.t:   # a step too small to move the clock would repeat forever
+            cause = f"the time step {s.dt:.3g} s no longer advances t = {s.t:.6g} s (time stopped)"
+            raise BlowUp(self._blowup_message(None, None, cause), s.step, s.t, cause)
         pipe.run(pipe.step, s)
         s.step += 1
         s.t = t_target if abs(t_target - (s.t + s.dt)) < 1e-12 * max(1.0, t_target) else s.t + s.dt
@@ -333,15 +340,15 @@ class Simulation:
         except Exception as exc:  # an index is a convenience: never hide the run's own outcome
             print(f"psph: warning: could not write {out}/snapshots.xdmf: {exc}", file=sys.stderr)
 
-    def _blowup_message(self, cause, pid):
+    def _blowup_message(self, cause, pid, text=None):
         s = self.state
+        what = text or f"{CAUSES.get(cause, 'unknown cause')} (particle id {pid})"
         if self.stepping is not self.pipeline:
             return (f"blow-up while settling (initial.settle_time) at step {s.step} (t = {s.t:.6g} s "
-                    f"before the start): {CAUSES.get(cause, 'unknown cause')} (particle id {pid})")
+                    f"before the start): {what}")
         where = os.path.join(self.out_dir, "snapshots.h5") if self.out_dir else "(no output directory)"
         last = f"last good snapshot Step#{self.outputs - 1} kept in {where}" if self.outputs else "no snapshot written"
-        return (f"blow-up at step {s.step} (t = {s.t:.6g} s): {CAUSES.get(cause, 'unknown cause')} "
-                f"(particle id {pid}); {last}")
+        return f"blow-up at step {s.step} (t = {s.t:.6g} s): {what}; {last}"
 
     def run_log(self, status="ok", message=""):
         comm = self.comm

@@ -45,27 +45,7 @@ def test_check_reports_the_binding_conduction_limit():
 
 # ------------------------------------------------------------------ bad scenes
 
-GOOD = """\
-name = "cli-test"
-[domain]
-size = [0.1, 0.1]
-[particles]
-dx = 0.01
-[material]
-rho0 = 1000.0
-cp = 460.0
-kappa = 52.0
-[walls]
-left = { type = "fixed", T = 80.0 }
-[eos]
-law = "tait"
-c0 = 1.0
-gamma = 7.0
-[physics]
-motion = false
-[time]
-end = 1.0
-"""
+GOOD = (SCENES / "cli-test.toml").read_text()   # a small motionless solid; each BAD differs in one place
 
 BAD = {  # name: (text replaced, replacement, expected message)
     "unknown-key": ("gamma = 7.0", "gama = 7.0", "eos.gama: unknown key, did you mean eos.gamma?"),

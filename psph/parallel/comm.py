@@ -75,6 +75,24 @@ class Comm:
     def bcast(self, obj, root=0):
         return obj if self.size == 1 else self._timed(self.mpi.bcast, obj, root=root)
 
+    def root_verdict(self, decide, *args):
+        """Run decide(*args) on rank 0 only and give every rank its outcome: the result, or the
+        same user-facing error (a PsphError) raised on every rank at once. Input is judged once,
+        on one rank, so an error is printed once and no rank starts work the others refused."""
+        from psph.errors import PsphError
+        if self.size == 1:
+            return decide(*args)
+        verdict = None
+        if self.rank == 0:
+            try:
+                verdict = (True, decide(*args))
+            except PsphError as exc:   # anything else is a bug: the CLI aborts the job
+                verdict = (False, (type(exc).__name__, str(exc)))
+        ok, value = self.bcast(verdict)
+        if ok:
+            return value
+        raise PsphError.rebuilt(*value)
+
     def gather(self, obj, root=0):
         return [obj] if self.size == 1 else self._timed(self.mpi.gather, obj, root=root)
 

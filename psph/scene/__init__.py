@@ -20,6 +20,8 @@ __all__ = ["load_scene", "apply_overrides", "list_builtin", "builtin_path", "val
 
 BUILTIN_DIR = Path(__file__).parent / "builtin"
 _SEGMENT = re.compile(r"^([A-Za-z0-9_-]+)((?:\[\d+\])*)$")
+MAX_SCENE_BYTES = 1 << 20   # a scene is a page of settings; anything larger is not one
+MAX_DEPTH = 16              # tables and arrays nest at most 3 deep in a scene; refuse absurd nesting
 
 
 def _builtin_names() -> list[str]:
@@ -49,6 +51,8 @@ def parse_value(text: str):
         parsed = tomllib.loads("v = " + text)
     except tomllib.TOMLDecodeError:
         return text.strip()
+    except RecursionError:
+        raise SceneError("--set", f"value nested too deeply ({text[:40]!r}...)") from None
     return parsed["v"] if list(parsed) == ["v"] else text.strip()
 
 
@@ -115,16 +119,113 @@ def load_raw(name_or_path: str) -> tuple[dict, str]:
                 f"{', '.join(_builtin_names())} (see `python -m psph list`)")) from None
     try:
         with open(path, "rb") as f:
-            return tomllib.load(f), str(path)
+            data = f.read(MAX_SCENE_BYTES + 1)
+        if len(data) > MAX_SCENE_BYTES:
+            raise SceneError("", f"{path}: larger than {MAX_SCENE_BYTES // 1024} KB, not a scene file")
+        if b"\0" in data:
+            raise SceneError("", f"{path}: contains NUL bytes, not a TOML text file")
+        raw = tomllib.loads(data.decode("utf-8"))
+        check_depth(raw, str(path))
+        return raw, str(path)
     except tomllib.TOMLDecodeError as e:
         raise SceneError("", f"{path}: invalid TOML: {e}") from None
+    except RecursionError:
+        raise SceneError("", f"{path}: tables or arrays nested too deeply (a scene nests at most "
+                         f"{MAX_DEPTH} levels)") from None
     except UnicodeDecodeError:
         raise SceneError("", f"{path}: invalid TOML: the file is not UTF-8 text") from None
     except OSError as e:
         raise SceneError("", f"{path}: cannot read: {e.strerror}") from None
 
 
-def load_scene(name_or_path: str, overrides=()) -> dict:
-    """Load a built-in scene (by name) or a TOML file, apply --set overrides, validate."""
+def check_depth(value, where: str) -> None:
+    """SceneError if tables or arrays nest more than MAX_DEPTH levels (checked without recursion)."""
+    stack = [(value, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise SceneError("", f"{where}: tables or arrays nested more than {MAX_DEPTH} levels deep; "
+                             "a scene nests at most 3")
+        children = node.values() if isinstance(node, dict) else node if isinstance(node, list) else ()
+        stack.extend((c, depth + 1) for c in children if isinstance(c, (dict, list)))
+
+
+def _selector_table(steps: list):
+    """The schema table whose variant selector is the key at `steps` (e.g. eos.law), else None."""
+    spec = SCHEMA
+    for step in steps[:-1]:
+        if isinstance(step, int):
+            continue
+        spec = spec.get("fields", {}).get(step)
+        if spec is None or spec["type"] not in ("table", "tables"):
+            return None
+    return spec if spec.get("select") == steps[-1] else None
+
+
+def _node(root, steps):
+    for step in steps:
+        root = root[step]
+    return root
+
+
+def switch_variants(raw: dict, scene: dict, items, notes=None) -> dict:
+    """A --set that changes a variant selector (eos.law, walls.left.type, initial.regions[0].shape)
+    switches the table as a group: the keys only the previous variant used are dropped (unless also
+    given with --set), with a note. A new EOS law gets the parameters it lacks as compare-eos
+    chooses them (a sound speed c0 equal to the energy law's at initial.T, tait's gamma 7)."""
+    explicit = {item.partition("=")[0].strip() for item in items}
+    for key in explicit:
+        steps = _key_steps(key, key)
+        spec = _selector_table(steps)
+        if spec is None:
+            continue
+        try:
+            old, node = _node(raw, steps[:-1]).get(steps[-1]), _node(scene, steps[:-1])
+        except (KeyError, IndexError, TypeError, AttributeError):
+            continue
+        new = node.get(steps[-1])
+        variants = spec["variants"]
+        if old == new or old not in variants or new not in variants:
+            continue
+        prefix = key.rpartition(".")[0]
+        dropped = [k for k in variants[old] if k not in variants[new] and k in node
+                   and f"{prefix}.{k}" not in explicit]
+        for k in dropped:
+            del node[k]
+        said = [f"{key} = {new!r} (was {old!r})"]
+        if dropped:
+            said.append("dropped " + ", ".join(f"{prefix}.{k}" for k in dropped) + f", used only by {old!r}")
+        if steps == ["eos", "law"]:
+            said += _fill_law(raw, scene, items, node, old, new)
+        if notes is not None:
+            notes.append("; ".join(said))
+    return scene
+
+
+def _fill_law(raw, scene, items, eos_table, old, new) -> list:
+    """Parameters the new law needs and lacks, from compare-eos's equivalence; notes on them."""
+    from psph.studies.compare import LAW_KEYS, law_parameters
+    if old not in LAW_KEYS or new not in LAW_KEYS:
+        return []
+    base = dict(scene, eos=copy.deepcopy(raw.get("eos", {})))
+    try:
+        table = law_parameters(validate(base), {k: v for k, v in eos_table.items() if k != "law"}, [new])[new]
+    except (SceneError, TypeError, ValueError, KeyError):
+        return []   # validation of the switched scene reports what is wrong
+    said = []
+    for k, v in table.items():
+        if k not in eos_table:
+            eos_table[k] = v
+            said.append(f"eos.{k} = {v:.6g}")
+    return [("set " + ", ".join(said) + " (as compare-eos chooses them: c0 is the previous law's sound speed "
+             "at initial.T; give --set eos.KEY=... to choose)")] if said else []
+
+
+def load_scene(name_or_path: str, overrides=(), notes=None) -> dict:
+    """Load a built-in scene (by name) or a TOML file, apply --set overrides, validate. A --set that
+    switches a variant (eos.law = ...) switches its keys as a group (switch_variants); what it did
+    is appended to `notes` if given."""
     raw, _ = load_raw(name_or_path)
-    return validate(apply_overrides(raw, overrides))
+    scene = switch_variants(raw, apply_overrides(raw, overrides), overrides, notes)
+    check_depth(scene, "the scene with its --set values")
+    return validate(scene)

@@ -144,10 +144,13 @@ SCHEMA = table({
         "output_interval": field("number", "time between snapshots (default end/10)", units="s",
                                  gt=0.0, default_from="end", scale=0.1),
         "dt": field("number", "fixed time step (0 = automatic)", 0.0, "s", ge=0.0),
-        "viscous": field("number", "viscous time-step constant (eq. 3)", 0.125, gt=0.0),
+        "viscous": field("number", "viscous time-step constant (eq. 3); absent: 0.125, or 0.7 of the scene's "
+                         "stability limit where 0.125 is above 0.9 of it (psph.scene.budget)", gt=0.0, optional=True),
         "cfl": field("number", "CFL time-step constant (eq. 3)", 0.25, gt=0.0),
         "force": field("number", "force time-step constant (eq. 3)", 0.25, gt=0.0),
-        "conduction": field("number", "conduction time-step constant (eq. 4)", 0.25, gt=0.0),
+        "conduction": field("number", "conduction time-step constant (eq. 4); absent: 0.25, or 0.7 of the "
+                            "scene's stability limit where 0.25 is above 0.9 of it (psph.scene.budget)", gt=0.0,
+                            optional=True),
         "max_steps": field("int", "step limit (0 = none)", 0, ge=0),
     }, "time stepping"),
     "stabilisers": table({
@@ -219,6 +222,9 @@ _TYPES = {
     "str": (lambda v, p: v if isinstance(v, str) else None, "a string"),
     "vec2": (_as_vec2, "an array of 2 numbers [x, y]"),
 }
+# Every number of a scene is 0 or within this magnitude: products and powers of a few of them
+# (c0^2 rho0, Ra nu alpha / L^3, n0 / dx^2) then stay far inside the float range.
+MAGNITUDE = (1e-50, 1e50)
 _BOUNDS = (("gt", operator.gt, ">"), ("ge", operator.ge, ">="),
            ("lt", operator.lt, "<"), ("le", operator.le, "<="))
 
@@ -245,6 +251,11 @@ def _check_scalar(spec, value, path):
     if spec.get("nonzero") and not any(out):
         raise SceneError(path, f"must be nonzero (got {out!r})")
     components = out if spec["type"] == "vec2" else [out]
+    if spec["type"] in ("number", "vec2"):
+        for c in components:
+            if c != 0 and not MAGNITUDE[0] <= abs(c) <= MAGNITUDE[1]:
+                raise SceneError(path, (f"{c!r} is out of range: a scene value is 0 or between {MAGNITUDE[0]:g} "
+                                        f"and {MAGNITUDE[1]:g} in magnitude (SI units)"))
     for rule, compare, symbol in _BOUNDS:
         if rule in spec and not all(compare(c, spec[rule]) for c in components):
             what = "both components must be" if spec["type"] == "vec2" else "must be"
@@ -343,6 +354,18 @@ _KEY_HOMES = _collect_homes(SCHEMA, "", {})
 
 # ------------------------------------------------------------ cross-field checks
 
+NAME_MAX = 200
+
+
+def _check_name(scene):
+    """A name is a one-line label (the output directory is a slug of it, psph.io.paths.slug)."""
+    bad = next((ch for ch in scene["name"] if ord(ch) < 0x20 or ord(ch) == 0x7F), None)
+    if bad is not None:
+        raise SceneError("name", f"contains the control character {bad!r}; use printable text on one line")
+    if len(scene["name"]) > NAME_MAX:
+        raise SceneError("name", f"is {len(scene['name'])} characters long; at most {NAME_MAX}")
+
+
 def _check_dx(scene):
     dx, limit = scene["particles"]["dx"], min(scene["domain"]["size"]) / 4
     if dx > limit:
@@ -424,7 +447,7 @@ def _check_stabilisers(scene):
                 "acts only on moving particles; set physics.motion = true or stabilisers." + key + " = 0"))
 
 
-CROSS_CHECKS = (_check_dx, _check_boxes, _check_open_walls, _check_periodic, _check_density_band, _check_stabilisers)
+CROSS_CHECKS = (_check_name, _check_dx, _check_boxes, _check_open_walls, _check_periodic, _check_density_band, _check_stabilisers)
 
 
 def _check_boussinesq(scene):
@@ -443,7 +466,15 @@ def _check_flow(scene):
                                  "parametrisation); set flow.rayleigh or remove it")
 
 
-CROSS_CHECKS += (_check_boussinesq, _check_flow)
+def _fill_stable_constants(scene):
+    """time.conduction / time.viscous left out: the default, kept below the scene's stability limit."""
+    from .budget import DEFAULT_CONSTANTS, stable_default
+    for key in DEFAULT_CONSTANTS:
+        if scene["time"][key] is None:
+            scene["time"][key] = stable_default(scene, key)
+
+
+CROSS_CHECKS += (_check_boussinesq, _check_flow, _fill_stable_constants)
 
 
 def validate(raw: dict) -> dict:

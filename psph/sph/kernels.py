@@ -4,6 +4,7 @@ The gradient of W_ij with respect to r_i is r_ij * F(r_ij), so pair loops never 
 by r (F is finite at r -> 0 for both kernels). Both kernels have compact support 2h.
 Normalisation depends on the dimension, which is a parameter here; the pair loops are 2D.
 """
+import functools
 import math
 
 import numpy as np
@@ -90,3 +91,53 @@ def lattice_laplacian_ratio(kernel: int, h_over_dx: float, eta2_over_h2: float) 
             F = kernel_f(kernel, math.sqrt(r2) / h, sigma, h)
             total += -(i * i) * r2 * F / (r2 + eta2_over_h2 * h * h)
     return total / lattice_number_density(kernel, h_over_dx)
+
+
+SLAB_ROWS = 16   # lattice rows between the two boundaries of the stability model (16 and 40 agree to 4 digits)
+BRILLOUIN_POINTS = 129   # kx samples over [0, pi]
+
+
+@functools.lru_cache(maxsize=None)
+def lattice_diffusion_limit(kernel: int, h_over_dx: float, eta2_over_h2: float, boundary_weight: float = 1.0) -> float:
+    """Largest constant C of a diffusion time step dt = C h^2 / D (eq. 4 with D = kappa / (rho cp); the
+    viscous limit of eq. 3 with D = nu) for which forward Euler on the calibrated lattice Laplacian
+    (the operator of lattice_laplacian_ratio, divided by that ratio) is stable: dt lambda_max <= 2.
+
+    The operator is that of a perfect square lattice, periodic along x (a Fourier mode exp(i kx x),
+    kx over the Brillouin zone) between two boundaries SLAB_ROWS rows apart, whose particles hold
+    their value and couple with boundary_weight times a material pair's weight: 1 is a boundary
+    like the material itself (lambda_max is then that of the infinite lattice: the largest of the
+    symbol sum_j |F_ij| r_ij^2 / (r_ij^2 + eta^2) (1 - cos(k.r_ij)) over the Brillouin zone), 2 a
+    perfect reservoir (pair conductivity 4 kappa, twice the harmonic mean of two equal kappa) or a
+    no-slip wall (mirrored velocity). Cubic at h/dx = 1.3: 0.353 in the bulk (as the eigenvalues of
+    a whole scene's conduction matrix give), 0.289 beside a reservoir; Wendland at 2.5: 0.296, 0.220.
+    """
+    h = h_over_dx
+    reach = int(math.ceil(SUPPORT * h)) + 1
+    sigma = normalisation(kernel, 2, h)
+    kx = np.linspace(0.0, math.pi, BRILLOUIN_POINTS)
+    rows = SLAB_ROWS
+    coupling = {}            # row offset dj -> sum_i w_ij exp(i kx i), per kx
+    reach_weight = {}        # row offset dj -> sum_i w_ij
+    for i in range(-reach, reach + 1):
+        for j in range(-reach, reach + 1):
+            r2 = float(i * i + j * j)
+            F = kernel_f(kernel, math.sqrt(r2) / h, sigma, h) if r2 > 0 else 0.0
+            if F == 0.0:
+                continue
+            w = -F * r2 / (r2 + eta2_over_h2 * h * h)
+            coupling[j] = coupling.get(j, 0.0) + w * np.exp(1j * kx * i)
+            reach_weight[j] = reach_weight.get(j, 0.0) + w
+    total = sum(reach_weight.values())
+    A = np.zeros((len(kx), rows, rows), dtype=np.complex128)
+    for a in range(rows):
+        diagonal = total
+        for j, g in coupling.items():
+            if 0 <= a + j < rows:
+                A[:, a, a + j] -= g
+            else:
+                diagonal += (boundary_weight - 1.0) * reach_weight[j]
+        A[:, a, a] += diagonal
+    lam = float(np.linalg.eigvalsh(A).max())
+    ratio = lattice_laplacian_ratio(kernel, h_over_dx, eta2_over_h2)
+    return lattice_number_density(kernel, h_over_dx) * ratio / (h * h * lam)

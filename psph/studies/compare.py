@@ -22,8 +22,8 @@ import os
 import time
 
 from psph.errors import PsphError, SceneError
-from psph.studies.sweep import (METRICS, RUN_COLUMNS, apply_end_time, eos_title, format_table, previous_run,
-                                run_variant, snapshot_measures, write_csv)
+from psph.studies.sweep import (METRICS, RUN_COLUMNS, apply_end_time, eos_title, figure_name, format_table,
+                                previous_run, run_variant, snapshot_measures, write_csv)
 
 LAWS = ("morris", "tait", "energy")
 LAW_KEYS = {"morris": ("c0", "p_background"), "tait": ("c0", "gamma", "p_background"),
@@ -119,7 +119,8 @@ def run_compare(args, comm) -> int:
     laws = parse_laws(args.laws)
     scenes = law_scenes(args.scene, args.overrides, laws, args.end_time)
     name = next(iter(scenes.values()))["name"]
-    out = args.out or os.path.join("out", f"compare-eos-{name}")
+    from psph.io.paths import output_root
+    out = comm.root_verdict(output_root, args.out, name, "compare-eos-")
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
         print(f"compare-eos {name}: " + "; ".join(f"{law} ({eos_title(sc)})" for law, sc in scenes.items()) +
@@ -147,7 +148,7 @@ def run_compare(args, comm) -> int:
     from psph.io.plots import plot_grid
     items = [(os.path.join(out, r["law"], "snapshots.h5"),
               f"{r['law']}{'  [blow-up]' if r['status'] != 'ok' else ''}\n{r['parameters']}") for r in rows]
-    png = plot_grid(items, os.path.join(out, "compare-eos.png"), field=args.field, ncols=len(items))
+    png = plot_grid(items, os.path.join(out, figure_name("compare-eos", args.field)), field=args.field, ncols=len(items))
     print(format_table(rows, columns))
     print(f"compare-eos: {len(rows)} runs in {time.perf_counter() - t0:.1f} s; {out}/compare-eos.csv, {png}")
     return 0

@@ -11,7 +11,7 @@ for each C (table, OUT/dtconst.csv, OUT/dtconst.png):
   status       ok, or blow-up (the run's own checks, e.g. the maximum principle)
   overshoot    how far T left the range of the initial and boundary temperatures, over all
                outputs (conduction obeys a maximum principle, so > 0 means an unstable step)
-  err_max      max |T - T_reference| over the material at the end
+  err_max      max |T - T_reference| over the material at the end, in degrees C
   verdict      converged (ok, no overshoot, err_max <= --tolerance of the T range),
                inaccurate (stable but not converged) or unstable
 and the largest converged C, to set beside the paper's 0.5.
@@ -29,6 +29,7 @@ from psph.studies.study import parse_numbers
 from psph.studies.sweep import apply_end_time, format_table, run_variant, write_csv
 
 COLUMNS = ("constant", "status", "steps", "dt", "wall_s", "overshoot", "err_max", "verdict")
+UNITS = {"dt": "s", "overshoot": "C", "err_max": "C"}   # temperatures in degrees C, as in the scene
 PAPER_CONVERGED, PAPER_USED = 0.5, 0.25
 
 
@@ -56,7 +57,8 @@ def run_dtconst(args, comm) -> int:
     if not base["physics"]["conduction"]:
         raise PsphError(f"{args.scene}: physics.conduction is off; nothing to time-step")
     T_lo, T_hi = build_layout(base).T_range
-    out = args.out or os.path.join("out", f"dtconst-{base['name']}")
+    from psph.io.paths import output_root
+    out = comm.root_verdict(output_root, args.out, base["name"], "dtconst-")
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
         print(f"dtconst {base['name']}: time.conduction = {', '.join(f'{c:g}' for c in constants)} "
@@ -102,7 +104,7 @@ def run_dtconst(args, comm) -> int:
                          overshoot=overshoot, err_max=err, verdict=verdict))
     write_csv(os.path.join(out, "dtconst.csv"), rows, COLUMNS)
     png = plot_dtconst(rows, os.path.join(out, "dtconst.png"), args.tolerance * span, base["name"])
-    print(format_table(rows, COLUMNS))
+    print(format_table(rows, COLUMNS, UNITS))
     good = [r["constant"] for r in rows if r["verdict"] == "converged"]
     best = f"{max(good):g}" if good else "none"
     print(f"dtconst: largest converged constant {best} (paper: converged up to {PAPER_CONVERGED:g}, "

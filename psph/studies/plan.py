@@ -447,7 +447,8 @@ def run_plan(args, comm):
     if percent and not measure.richardson and not math.isfinite(measure.scale):
         raise PsphError("--target: a percentage needs a reference scale, which this scene's reference lacks; "
                         "give the target in the error's units")
-    out = args.out or os.path.join("out", f"plan-{base['name']}")
+    from psph.io.paths import output_root
+    out = comm.root_verdict(output_root, args.out, base["name"], "plan-")
     if args.from_study:
         if args.dx or args.kernel or args.dt_safety or args.end_time is not None:
             raise PsphError("--from-study: the ladder comes from the file; drop --dx, --kernel, --dt-safety and "

@@ -418,7 +418,8 @@ def run_study(args, comm):
             print(msg, flush=True)
 
     base, keys, settings = build_ladder(args.scene, overrides, dxs, kernels, safeties)
-    out = args.out or os.path.join("out", f"study-{base['name']}")
+    from psph.io.paths import output_root
+    out = comm.root_verdict(output_root, args.out, base["name"], "study-")
     end_time = choose_end_time(args.scene, base, keys, settings, overrides, args.end_time, say)
     say(f"psph study {base['name']}: {len(settings)} runs (dx x kernel x dt-safety on time.{'/'.join(keys)}) "
         f"to t = {end_time:.4g} s on {comm.size} rank(s), output in {out}")

@@ -157,6 +157,12 @@ def panel_title(scene, key, value) -> str:
     return f"{short_key(key)} = {value}   ({eos_title(scene)})"
 
 
+def figure_name(stem: str, field: str) -> str:
+    """stem.png for the temperature (the default), stem-<field>.png for another field, so a figure
+    of one field never replaces another's."""
+    return f"{stem}.png" if field == "T" else f"{stem}-{field}.png"
+
+
 # --------------------------------------------------------------------------- running
 def run_variant(scene, comm, out_dir, progress=False) -> dict:
     """One ordinary run; a blow-up is recorded, not raised (its last good snapshot is kept)."""
@@ -185,12 +191,14 @@ def previous_run(run_dir) -> dict:
                 particles=int(log.get("particles", {}).get("total", 0)))
 
 
-def format_table(rows, columns) -> str:
+def format_table(rows, columns, units=None) -> str:
+    """Rows as aligned text; a column named in `units` is headed "name [unit]"."""
     def cell(v):
         if isinstance(v, float):
             return f"{v:.4g}"
         return str(v)
-    table = [list(columns)] + [[cell(r.get(c, "")) for c in columns] for r in rows]
+    units = units or {}
+    table = [[f"{c} [{units[c]}]" if c in units else c for c in columns]] + [[cell(r.get(c, "")) for c in columns] for r in rows]
     widths = [max(len(row[j]) for row in table) for j in range(len(columns))]
     return "\n".join("  ".join(v.rjust(w) for v, w in zip(row, widths)) for row in table)
 
@@ -214,8 +222,9 @@ def run_sweep(args, comm) -> int:
         except SceneError as exc:
             raise SceneError(exc.path, f"{exc.message} (sweep value {key}={value})") from None
         scenes.append(apply_end_time(scene, args.end_time))
+    from psph.io.paths import output_root
     name = scenes[0]["name"]
-    out = args.out or os.path.join("out", f"sweep-{name}-{short_key(key)}")
+    out = comm.root_verdict(output_root, args.out, f"{name}-{short_key(key)}", "sweep-")
     dirs = [os.path.join(out, variant_dir(key, v)) for v in values]
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
@@ -245,7 +254,7 @@ def run_sweep(args, comm) -> int:
     for value, scene, run_dir, row in zip(values, scenes, dirs, rows):
         title = panel_title(scene, key, value) + ("  [blow-up]" if row["status"] != "ok" else "")
         items.append((os.path.join(run_dir, "snapshots.h5"), title))
-    png = plot_grid(items, os.path.join(out, "sweep.png"), field=args.field,
+    png = plot_grid(items, os.path.join(out, figure_name("sweep", args.field)), field=args.field,
                     ncols=min(len(items), 4))
     print(format_table(rows, columns))
     print(f"sweep: {len(rows)} runs in {time.perf_counter() - t0:.1f} s; {out}/sweep.csv, {png}")
