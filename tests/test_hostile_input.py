@@ -206,9 +206,9 @@ def test_a_clock_that_stops_is_a_blow_up():
     from psph.scene import load_scene
     from psph.simulation import Simulation
     sim = Simulation(load_scene("demo"), Comm.local())
-    sim.state.t, sim.state.dt = 1.0, 1e-17
-    with pytest.raises(BlowUp, match=r"blow-up at step 0 \(t = 1 s\): the time step 1e-17 s no longer advances"):
-        sim._check_advances()
+    sim.state.t = 1e20    # the demo's ~0.01 s step no longer moves the clock
+    with pytest.raises(BlowUp, match=r"blow-up at step 0 \(t = 1e\+20 s\): the time step .* no longer advances"):
+        sim.step()
 
 
 # ---------------------------------------------------------------- 3: output paths
