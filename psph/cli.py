@@ -139,7 +139,8 @@ def parser(prog="psph"):
     p.add_argument("--sweep", action="append", default=[], metavar="KEY=V1,V2,...",
                    help="the sweep axis, e.g. --sweep eos.c0_sq=0.005,0.01,0.05 (or give it as --set)")
     p.add_argument("--out", help="output directory (default out/sweep-<scene>-<key>)")
-    p.add_argument("--end-time", type=_positive_number, help="simulated end time in s for every run (overrides time.end)")
+    p.add_argument("--end-time", type=_positive_number,
+                   help="simulated end time in s for every run (overrides time.end)")
     p.add_argument("--field", default="T", choices=["T", "speed", "p", "rho"], help="field drawn (default T)")
     p.add_argument("--plot-only", action="store_true",
                    help="do not run: redraw the figure and table from the runs already in OUT")

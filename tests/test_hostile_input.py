@@ -38,7 +38,8 @@ def psph(*args, ranks=1, cwd=None, timeout=DEADLINE):
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)   # the job this test started
         out, err = proc.communicate()
-        pytest.fail(f"psph {' '.join(map(str, args))} on {ranks} rank(s) still ran after {timeout:.0f} s\n{err[-2000:]}")
+        pytest.fail(f"psph {' '.join(map(str, args))} on {ranks} rank(s) still ran after {timeout:.0f} s\n"
+                    f"{err[-2000:]}")
     return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 
 
@@ -79,7 +80,8 @@ def test_case_without_a_scene_runs_the_demo(tmp_path, ranks):
 @pytest.mark.parametrize("ranks", [1, 2])
 def test_a_bad_command_line_or_scene_is_reported_once(tmp_path, ranks):
     one_error(psph("case", "--bogus", ranks=ranks), "unrecognized arguments: --bogus")
-    one_error(psph("check", "demo", "--set", "eos.gama=3", ranks=ranks), "eos.gama: unknown key, did you mean eos.gamma?")
+    one_error(psph("check", "demo", "--set", "eos.gama=3", ranks=ranks),
+              "eos.gama: unknown key, did you mean eos.gamma?")
     one_error(psph("demo", "--out", tmp_path / "o", "--set", "material.kappa=-1", ranks=ranks), "material.kappa")
     assert not (tmp_path / "o").exists()
 
@@ -88,8 +90,8 @@ def test_switching_the_eos_law_replaces_its_keys(tmp_path):
     from psph.scene import load_scene
     notes = []
     scene = load_scene("demo", ["eos.law=morris"], notes)
-    demo = load_scene("demo")["eos"]
-    c = (demo["gamma"] * demo["c0_sq"] * load_scene("demo")["initial"]["T"] / load_scene("demo")["material"]["rho0"]) ** 0.5
+    demo = load_scene("demo")
+    c = (demo["eos"]["gamma"] * demo["eos"]["c0_sq"] * demo["initial"]["T"] / demo["material"]["rho0"]) ** 0.5
     assert scene["eos"] == {"law": "morris", "c0": pytest.approx(c, rel=1e-15), "p_background": 0.0}
     assert len(notes) == 1 and "dropped eos.c0_sq, eos.gamma" in notes[0], notes
     # a value given with --set wins over the carried-over one, in any order

@@ -163,7 +163,8 @@ LIMIT_INPUTS = {
 
 # Typical sizes of the inputs (SI): the one furthest from its typical size is named as the cause.
 TYPICAL = {"material.mu": 1e-3, "material.rho0": 1e3, "material.cp": 1e3, "material.kappa": 1.0,
-           "eos.c0": 10.0, "eos.c0_sq": 0.1, "eos.gamma": 3.0, "initial.T": 50.0, "physics.gravity": 10.0, "particles.dx": 1e-2}
+           "eos.c0": 10.0, "eos.c0_sq": 0.1, "eos.gamma": 3.0, "initial.T": 50.0, "physics.gravity": 10.0,
+           "particles.dx": 1e-2}
 
 
 def _value_at(scene, path):

@@ -447,7 +447,8 @@ def _check_stabilisers(scene):
                 "acts only on moving particles; set physics.motion = true or stabilisers." + key + " = 0"))
 
 
-CROSS_CHECKS = (_check_name, _check_dx, _check_boxes, _check_open_walls, _check_periodic, _check_density_band, _check_stabilisers)
+CROSS_CHECKS = (_check_name, _check_dx, _check_boxes, _check_open_walls, _check_periodic, _check_density_band,
+                _check_stabilisers)
 
 
 def _check_boussinesq(scene):

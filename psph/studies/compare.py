@@ -148,7 +148,8 @@ def run_compare(args, comm) -> int:
     from psph.io.plots import plot_grid
     items = [(os.path.join(out, r["law"], "snapshots.h5"),
               f"{r['law']}{'  [blow-up]' if r['status'] != 'ok' else ''}\n{r['parameters']}") for r in rows]
-    png = plot_grid(items, os.path.join(out, figure_name("compare-eos", args.field)), field=args.field, ncols=len(items))
+    png = plot_grid(items, os.path.join(out, figure_name("compare-eos", args.field)), field=args.field,
+                    ncols=len(items))
     print(format_table(rows, columns))
     print(f"compare-eos: {len(rows)} runs in {time.perf_counter() - t0:.1f} s; {out}/compare-eos.csv, {png}")
     return 0

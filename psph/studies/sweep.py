@@ -198,7 +198,8 @@ def format_table(rows, columns, units=None) -> str:
             return f"{v:.4g}"
         return str(v)
     units = units or {}
-    table = [[f"{c} [{units[c]}]" if c in units else c for c in columns]] + [[cell(r.get(c, "")) for c in columns] for r in rows]
+    header = [f"{c} [{units[c]}]" if c in units else c for c in columns]
+    table = [header] + [[cell(r.get(c, "")) for c in columns] for r in rows]
     widths = [max(len(row[j]) for row in table) for j in range(len(columns))]
     return "\n".join("  ".join(v.rjust(w) for v, w in zip(row, widths)) for row in table)
 
