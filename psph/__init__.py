@@ -1,4 +1,5 @@
 """psph: parallel SPH for heat-driven flow (Peacock & Holmes 2014 and beyond)."""
+
 import hashlib
 import os
 import pathlib

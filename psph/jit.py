@@ -7,6 +7,7 @@ a hand-written function (a function passed as an argument would be an indirect c
 cached on disk like every other kernel: its code object carries the file that defines the hooks, so
 editing them invalidates the cache, and its own name, so each combination has its own cache entry.
 """
+
 import types
 
 from numba import njit

@@ -1,4 +1,5 @@
 """Particles as a structure of arrays: one flat numpy array per field."""
+
 import numpy as np
 
 FLUID, WALL, BODY = 0, 1, 2
@@ -8,8 +9,28 @@ SLIP_X, SLIP_Y = 3, 4
 SYMMETRY_WALLS = (SLIP_X, SLIP_Y)
 KIND_NAMES = {FLUID: "fluid", WALL: "wall", BODY: "body", SLIP_X: "wall", SLIP_Y: "wall"}
 
-FLOAT_FIELDS = ("x", "y", "vx", "vy", "ax", "ay", "m", "n", "rho", "p", "T", "U", "dUdt",
-                "dndt", "cp", "kappa", "mu", "rho0", "wall_vx", "wall_vy")
+FLOAT_FIELDS = (
+    "x",
+    "y",
+    "vx",
+    "vy",
+    "ax",
+    "ay",
+    "m",
+    "n",
+    "rho",
+    "p",
+    "T",
+    "U",
+    "dUdt",
+    "dndt",
+    "cp",
+    "kappa",
+    "mu",
+    "rho0",
+    "wall_vx",
+    "wall_vy",
+)
 INT_FIELDS = {"id": np.int64, "kind": np.int32}
 ALL_FIELDS = tuple(INT_FIELDS) + FLOAT_FIELDS
 # Fields that describe a particle between steps; the rest are recomputed every step.

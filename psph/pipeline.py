@@ -11,6 +11,7 @@ Only the stages a scene calls for are in its pipeline:
   continuity   -> "continuity[+delta_sph]" in place of "density" (particles.density, stabilisers.delta_sph);
   shifting     -> a "shifting" stage after the last kick (stabilisers.shifting > 0).
 """
+
 import math
 import time
 
@@ -42,9 +43,9 @@ class State:
         self.limits = {}
         self.static_limits = {}
         self.failure = (0, -1)
-        self.stop_requested = 0   # signal number this rank caught (psph.simulation), 0: none
-        self.stop = 0             # the largest one any rank caught, agreed in the timestep reduce
-        self.c_max = 0.0          # largest sound speed on owned fluid, from the EOS stage
+        self.stop_requested = 0  # signal number this rank caught (psph.simulation), 0: none
+        self.stop = 0  # the largest one any rank caught, agreed in the timestep reduce
+        self.c_max = 0.0  # largest sound speed on owned fluid, from the EOS stage
         kernel, h_over_dx = kernel_params[0], scene["particles"]["h_over_dx"]
         self.conduction_scale = 1.0 / lattice_laplacian_ratio(kernel, h_over_dx, conduction.ETA2_OVER_H2)
         self.viscous_scale = 1.0 / lattice_laplacian_ratio(kernel, h_over_dx, 0.0)  # psph.physics.momentum
@@ -65,6 +66,7 @@ class Stage:
 
 class Neighbours(Stage):
     """Migrate particles to their strip's rank, sort by cell, rebuild the halo (and rebalance)."""
+
     name = "neighbours"
     rebuilds_halo = True
 
@@ -122,13 +124,14 @@ class Shifting(Stage):
     every rate of the step saw the unshifted positions; the next step's Neighbours rebuilds the
     cells and halo from the shifted ones, and the blow-up check sees them.
     """
+
     name = "shifting"
     halo_reads = stabilisers.SHIFTING.halo
     writes = stabilisers.SHIFTING.writes
 
     def __init__(self, coefficient: float, w_dx: float, max_shift: float, region):
         self.coefficient, self.w_dx, self.max_shift = coefficient, w_dx, max_shift  # coefficient = A h^2
-        self.region = tuple(float(e) for e in region)    # (x0, x1, y0, y1) a shift may not leave
+        self.region = tuple(float(e) for e in region)  # (x0, x1, y0, y1) a shift may not leave
         self.largest = 0.0  # largest shift of the last call on this rank
 
     def run(self, s):
@@ -169,19 +172,22 @@ class Rates(Stage):
     def __init__(self, motion: bool, heat: bool, viscous: bool):
         self.motion, self.heat, self.viscous = motion, heat, viscous
         self.name = "+".join(n for n, on in (("momentum", motion), ("conduction", heat)) if on)
-        self.halo_reads = tuple(dict.fromkeys((rates.MOMENTUM_HALO if motion else ()) +
-                                              (rates.CONDUCTION_HALO if heat else ())))
+        self.halo_reads = tuple(
+            dict.fromkeys((rates.MOMENTUM_HALO if motion else ()) + (rates.CONDUCTION_HALO if heat else ()))
+        )
         self.writes = (("ax", "ay") if motion else ()) + (("dUdt",) if heat else ())
-        self.scratch = GrowingBuffers(3)     # 1/n^2 and the velocity neighbours see, per local particle
+        self.scratch = GrowingBuffers(3)  # 1/n^2 and the velocity neighbours see, per local particle
 
     def run(self, s):
         switches = (self.motion, self.heat, s.conduction_scale, s.gravity, s.viscous_scale if self.viscous else 0.0)
-        rates.interaction_rates(s.i0, s.i1, s.nb, s.kp, switches, rates.RATES.arrays(s.P),
-                                tuple(self.scratch.views(len(s.P))))
+        rates.interaction_rates(
+            s.i0, s.i1, s.nb, s.kp, switches, rates.RATES.arrays(s.P), tuple(self.scratch.views(len(s.P)))
+        )
 
 
 class Buoyancy(Stage):
     """The Boussinesq body force -beta (T - T0) g (psph.physics.buoyancy), after the rates pass."""
+
     name = "boussinesq"
     writes = ("ax", "ay")
 
@@ -190,8 +196,9 @@ class Buoyancy(Stage):
 
     def run(self, s):
         P = s.P
-        buoyancy.boussinesq_acceleration(s.i0, s.i1, P["kind"], self.beta, self.T0, self.gravity, P["T"],
-                                         P["ax"], P["ay"])
+        buoyancy.boussinesq_acceleration(
+            s.i0, s.i1, P["kind"], self.beta, self.T0, self.gravity, P["T"], P["ax"], P["ay"]
+        )
 
 
 class HydrostaticReference(Stage):
@@ -210,11 +217,22 @@ class HydrostaticReference(Stage):
 
     def run(self, s):
         P = s.P
-        relaxation.shift_pressure(s.i0, s.i1, -1.0 if self.subtract else 1.0, self.p_c, self.rho_ref,
-                                  self.gravity, self.centre, P["x"], P["y"], P["p"])
+        relaxation.shift_pressure(
+            s.i0,
+            s.i1,
+            -1.0 if self.subtract else 1.0,
+            self.p_c,
+            self.rho_ref,
+            self.gravity,
+            self.centre,
+            P["x"],
+            P["y"],
+            P["p"],
+        )
         if not self.subtract:
-            relaxation.restore_hydrostatic_gradient(s.i0, s.i1, P["kind"], self.rho_ref, self.gravity,
-                                                    P["rho"], P["ax"], P["ay"])
+            relaxation.restore_hydrostatic_gradient(
+                s.i0, s.i1, P["kind"], self.rho_ref, self.gravity, P["rho"], P["ax"], P["ay"]
+            )
 
 
 def hydrostatic_reference_stages(scene, layout, motion):
@@ -226,12 +244,12 @@ def hydrostatic_reference_stages(scene, layout, motion):
     p_c = float(eos.pressure_of(law, par, rho_ref, rho_ref, float(scene["initial"]["T"])))
     g = buoyancy.uniform_gravity(scene)
     centre = tuple(0.5 * float(e) for e in layout.extent)
-    return (HydrostaticReference(True, p_c, rho_ref, g, centre),
-            HydrostaticReference(False, p_c, rho_ref, g, centre))
+    return (HydrostaticReference(True, p_c, rho_ref, g, centre), HydrostaticReference(False, p_c, rho_ref, g, centre))
 
 
 class VelocityDamping(Stage):
     """Settling before t = 0 (initial.settle_time): v *= exp(-dt / tau) after each step's kicks."""
+
     name = "settle_damping"
     writes = ("vx", "vy")
 
@@ -253,12 +271,12 @@ def build_settle_pipeline(scene, layout, domain) -> "Pipeline":
 class Kick(Stage):
     """Half a leapfrog kick of velocity (motion), internal energy (heat) and, with continuity
     density, number density (number_density: the first kick only, see ContinuityDensity)."""
+
     name = "kick"
 
     def __init__(self, motion: bool, heat: bool, number_density: bool = False):
         self.motion, self.heat, self.number_density = motion, heat, number_density
-        self.writes = (("vx", "vy") if motion else ()) + (("U",) if heat else ()) + \
-            (("n",) if number_density else ())
+        self.writes = (("vx", "vy") if motion else ()) + (("U",) if heat else ()) + (("n",) if number_density else ())
 
     def run(self, s):
         P = s.P
@@ -283,18 +301,20 @@ class WallReflection(Stage):
     """Impermeable walls and bodies (psph.physics.boundaries.reflect_at_walls), right after the
     drift, so the cell list, halo and blow-up check see the reflected positions. Runs only when
     the scene has closed walls or bodies and motion."""
+
     name = "wall_reflection"
     writes = ("x", "y", "vx", "vy")
 
     def __init__(self, faces, bodies):
         self.faces = tuple(float(f) for f in faces)
         self.bodies = np.array(bodies, dtype=np.float64).reshape(-1, 3)
-        self.reflected = 0      # particles reflected on this rank so far
+        self.reflected = 0  # particles reflected on this rank so far
 
     def run(self, s):
         P = s.P
-        self.reflected += boundaries.reflect_at_walls(s.i0, s.i1, P["kind"], self.faces, self.bodies,
-                                                      P["x"], P["y"], P["vx"], P["vy"])
+        self.reflected += boundaries.reflect_at_walls(
+            s.i0, s.i1, P["kind"], self.faces, self.bodies, P["x"], P["y"], P["vx"], P["vy"]
+        )
 
 
 def wall_reflection_stage(scene, layout):
@@ -304,8 +324,12 @@ def wall_reflection_stage(scene, layout):
         return None
     Lx, Ly = layout.extent
     closed = {side: walls[side]["type"] not in NO_WALL_PARTICLES for side in ("left", "right", "bottom", "top")}
-    faces = (0.0 if closed["left"] else -math.inf, Lx if closed["right"] else math.inf,
-             0.0 if closed["bottom"] else -math.inf, Ly if closed["top"] else math.inf)
+    faces = (
+        0.0 if closed["left"] else -math.inf,
+        Lx if closed["right"] else math.inf,
+        0.0 if closed["bottom"] else -math.inf,
+        Ly if closed["top"] else math.inf,
+    )
     bodies = [(b["center"][0], b["center"][1], b["radius"]) for b in scene.get("bodies", [])]
     if not bodies and not any(closed.values()):
         return None
@@ -319,6 +343,7 @@ class TimeStep(Stage):
     travels in the same reduce, encoded as -(cause * 2^40 + id), and so does a stop request
     (a caught signal, as -signum), so every rank stops at the same step boundary.
     """
+
     name = "timestep"
 
     def __init__(self, scene, motion: bool, heat: bool, viscous: bool, nu_max: float, T_range: tuple):
@@ -402,8 +427,14 @@ def scene_physics(scene, layout):
     viscous = motion and layout.mu_max > 0
     boundaries_present = layout.n_total > layout.count(FLUID)
     uses_T = heat or eos.USES_TEMPERATURE[eos.LAWS[scene["eos"]["law"]]]
-    return dict(motion=motion, heat=heat, viscous=viscous, boundaries=boundaries_present, temperature=uses_T,
-                gravity=any(g != 0 for g in scene["physics"]["gravity"]))
+    return dict(
+        motion=motion,
+        heat=heat,
+        viscous=viscous,
+        boundaries=boundaries_present,
+        temperature=uses_T,
+        gravity=any(g != 0 for g in scene["physics"]["gravity"]),
+    )
 
 
 def reference_sound_speed(scene, layout) -> float:
@@ -426,7 +457,7 @@ def stabiliser_stages(scene, layout, motion):
     if motion and shifting > 0:
         kernel = KERNELS[scene["particles"]["kernel"]]
         w_dx = float(kernel_w(kernel, layout.dx / h, normalisation(kernel, 2, h)))
-        Lx, Ly = layout.extent      # no wall to keep off along a periodic x
+        Lx, Ly = layout.extent  # no wall to keep off along a periodic x
         x_range = (-math.inf, math.inf) if layout.periodic_x else (0.0, Lx)
         shift = Shifting(shifting * h * h, w_dx, stabilisers.MAX_SHIFT * layout.dx, x_range + (0.0, Ly))
     return density_step, density_setup, shift
@@ -452,17 +483,32 @@ def build_pipeline(scene, layout, domain) -> Pipeline:
         hydrostatic_reference=reference[0] if motion or heat else None,
         pair_rates=Rates(motion, heat, ph["viscous"]) if motion or heat else None,
         hydrostatic_restore=reference[1] if motion or heat else None,
-        body_force=Buoyancy(*boussinesq) if boussinesq is not None else None)
+        body_force=Buoyancy(*boussinesq) if boussinesq is not None else None,
+    )
     tstep = TimeStep(scene, motion, heat, ph["viscous"], layout.fluid_nu_max, layout.T_range)
     temperature = Temperature() if ph["temperature"] else None
     density_step, density_setup, shift = stabiliser_stages(scene, layout, motion)
-    setup = phases(neighbours=Neighbours(), density=Density(), temperature=temperature, rates=rates_phase,
-                   density_rate=density_setup, timestep=tstep)
+    setup = phases(
+        neighbours=Neighbours(),
+        density=Density(),
+        temperature=temperature,
+        rates=rates_phase,
+        density_rate=density_setup,
+        timestep=tstep,
+    )
     if motion:
-        step = phases(first_kick=Kick(motion, heat, number_density=density_setup is not None), drift=Drift(),
-                      reflection=wall_reflection_stage(scene, layout), neighbours=Neighbours(), density=density_step,
-                      temperature=temperature if heat else None, rates=rates_phase, second_kick=Kick(motion, heat),
-                      shifting=shift, timestep=tstep)
+        step = phases(
+            first_kick=Kick(motion, heat, number_density=density_setup is not None),
+            drift=Drift(),
+            reflection=wall_reflection_stage(scene, layout),
+            neighbours=Neighbours(),
+            density=density_step,
+            temperature=temperature if heat else None,
+            rates=rates_phase,
+            second_kick=Kick(motion, heat),
+            shifting=shift,
+            timestep=tstep,
+        )
     else:
         kick = Kick(motion, heat)
         step = phases(first_kick=kick, temperature=temperature, rates=rates_phase, second_kick=kick, timestep=tstep)

@@ -7,6 +7,7 @@ a stop request that travels in the step's global MIN reduce (psph.pipeline.TimeS
 rank stops at the same step boundary; a run stopped between outputs writes a checkpoint that
 --restart continues from (psph.io.restart).
 """
+
 import json
 import math
 import os
@@ -55,11 +56,10 @@ class Simulation:
         self.progress = progress and comm.rank == 0
         self._build(scene, comm, restart, settle)
         # claimed once the scene proved buildable: bad input leaves no directory behind
-        self.run_dir = RunDirectory(out_dir, comm, resume=restart is not None, overwrite=overwrite) \
-            if out_dir else None
+        self.run_dir = RunDirectory(out_dir, comm, resume=restart is not None, overwrite=overwrite) if out_dir else None
 
     def _build(self, scene, comm, restart, settle):
-        comm.root_verdict(budget.check_memory, scene, comm.size)   # before anything scales with the particles
+        comm.root_verdict(budget.check_memory, scene, comm.size)  # before anything scales with the particles
         geo = geometry(scene)
         kernel = KERNELS[scene["particles"]["kernel"]]
         support = SUPPORT * geo.h
@@ -74,10 +74,10 @@ class Simulation:
         self.state = State(scene, lay, self.domain, kp, law, par)
         self.physics = scene_physics(scene, lay)
         self.pipeline = build_pipeline(scene, lay, self.domain)
-        self.stepping = self.pipeline       # the pipeline step() runs: the settling one while settling
+        self.stepping = self.pipeline  # the pipeline step() runs: the settling one while settling
         s = self.state
         self.settle_log = self.settle_plan = self.settle_pipeline = None
-        self.outputs = 0                    # index of the next output
+        self.outputs = 0  # index of the next output
         self.last_row = None
         self.steps_run, self.wall_seconds, self.cpu_seconds = 0, 0.0, 0.0
         self.counts = {KIND_NAMES[k]: lay.count(k) for k in (FLUID, WALL, BODY)}
@@ -112,13 +112,17 @@ class Simulation:
         fixed = float(self.scene["time"].get("dt", 0.0) or 0.0)
         name, value = timestep.binding(self.state.limits)
         if not math.isfinite(value) and fixed <= 0:
-            raise PsphError("physics: nothing evolves in this scene (motion and conduction both off, or no "
-                            "conductivity); set physics.motion = true or a material kappa > 0")
+            raise PsphError(
+                "physics: nothing evolves in this scene (motion and conduction both off, or no "
+                "conductivity); set physics.motion = true or a material kappa > 0"
+            )
         if fixed > 0 and fixed > value:
-            raise PsphError(f"time.dt: {fixed:g} s cannot be stable: the {name} limit is {value:.4g} s; "
-                            f"use time.dt <= {value:.4g} or time.dt = 0 for automatic steps")
-        budget.check_limits(self.scene, self.state.limits)   # no limit overflowed to 0 or nan
-        budget.check_steps(self.scene, fixed if fixed > 0 else value, name)   # the run can finish
+            raise PsphError(
+                f"time.dt: {fixed:g} s cannot be stable: the {name} limit is {value:.4g} s; "
+                f"use time.dt <= {value:.4g} or time.dt = 0 for automatic steps"
+            )
+        budget.check_limits(self.scene, self.state.limits)  # no limit overflowed to 0 or nan
+        budget.check_steps(self.scene, fixed if fixed > 0 else value, name)  # the run can finish
 
     # --- settling ---------------------------------------------------------------------------
     def _plan_settling(self):
@@ -143,9 +147,11 @@ class Simulation:
         plan = self.settle_plan
         if not plan:
             return ""
-        return (f"settling: {plan['time']:g} s of scene time with heat off before t = 0 (about "
-                f"{plan['steps']} steps at dt = {plan['dt']:.3g} s; not part of time.end or --end-time); "
-                "skip it with --set initial.settle_time=0")
+        return (
+            f"settling: {plan['time']:g} s of scene time with heat off before t = 0 (about "
+            f"{plan['steps']} steps at dt = {plan['dt']:.3g} s; not part of time.end or --end-time); "
+            "skip it with --set initial.settle_time=0"
+        )
 
     def settle(self, observers=()):
         """initial.settle_time: run the scene with heat off and damped velocities before t = 0
@@ -165,16 +171,24 @@ class Simulation:
                 for observer in observers:
                     observer.stepped(self)
                 if s.stop:
-                    raise Interrupted(f"stopped by {signal.Signals(s.stop).name} while settling, at step "
-                                      f"{s.step} of about {plan['steps']} (t = {s.t:.6g} of {settle_time:g} s "
-                                      "before the start); nothing was written: run it again (settling starts "
-                                      "over), or skip settling with --set initial.settle_time=0", s.stop)
+                    raise Interrupted(
+                        f"stopped by {signal.Signals(s.stop).name} while settling, at step "
+                        f"{s.step} of about {plan['steps']} (t = {s.t:.6g} of {settle_time:g} s "
+                        "before the start); nothing was written: run it again (settling starts "
+                        "over), or skip settling with --set initial.settle_time=0",
+                        s.stop,
+                    )
         finally:
             self.stepping = self.pipeline
-        self.settle_log = dict(time=settle_time, tau=plan["tau"], steps=s.step, pipeline=pipe.names(),
-                               max_speed=self.diagnostics()["max_speed"],
-                               wall_seconds=time.perf_counter() - wall0,
-                               kernels={k: {"calls": v[0], "seconds": v[1]} for k, v in pipe.timers.items()})
+        self.settle_log = dict(
+            time=settle_time,
+            tau=plan["tau"],
+            steps=s.step,
+            pipeline=pipe.names(),
+            max_speed=self.diagnostics()["max_speed"],
+            wall_seconds=time.perf_counter() - wall0,
+            kernels={k: {"calls": v[0], "seconds": v[1]} for k, v in pipe.timers.items()},
+        )
         s.t, s.step = 0.0, 0
         self.settle_pipeline = None
         self._setup()
@@ -185,7 +199,7 @@ class Simulation:
         simulated time moves. BlowUp (on every rank together) if the state became unphysical."""
         s, pipe = self.state, self.stepping
         s.dt = self.next_dt(t_target)
-        if not s.t + s.dt > s.t:   # a step too small to move the clock would repeat forever
+        if not s.t + s.dt > s.t:  # a step too small to move the clock would repeat forever
             cause = f"the time step {s.dt:.3g} s no longer advances t = {s.t:.6g} s (time stopped)"
             raise BlowUp(self._blowup_message(None, None, cause), s.step, s.t, cause)
         pipe.run(pipe.step, s)
@@ -215,10 +229,20 @@ class Simulation:
         m, vx, vy = P["m"][sl][fl], P["vx"][sl][fl], P["vy"][sl][fl]
         U, T = P["U"][sl][fl], P["T"][sl][fl]
         sums = self.comm.sum_array([0.5 * np.sum(m * (vx * vx + vy * vy)), np.sum(m * U), np.sum(m)])
-        maxs = self.comm.max_array([np.sqrt(vx * vx + vy * vy).max(initial=0.0), T.max(initial=-np.inf),
-                                    -T.min(initial=np.inf)])
-        return dict(time=s.t, step=s.step, dt=s.dt, kinetic_energy=sums[0], internal_energy=sums[1],
-                    total_mass=sums[2], max_speed=maxs[0], T_min=-maxs[2], T_max=maxs[1])
+        maxs = self.comm.max_array(
+            [np.sqrt(vx * vx + vy * vy).max(initial=0.0), T.max(initial=-np.inf), -T.min(initial=np.inf)]
+        )
+        return dict(
+            time=s.t,
+            step=s.step,
+            dt=s.dt,
+            kinetic_energy=sums[0],
+            internal_energy=sums[1],
+            total_mass=sums[2],
+            max_speed=maxs[0],
+            T_min=-maxs[2],
+            T_max=maxs[1],
+        )
 
     def snapshot_fields(self):
         s = self.state
@@ -240,8 +264,10 @@ class Simulation:
         status, message, observers = "error", "", []
         try:
             if self.restart is not None and end <= self.restart.time * (1 + 1e-12):
-                raise PsphError(f"time.end: {end:g} s is not after t = {self.restart.time:.6g} s, where the run "
-                                f"in {self.out_dir} stopped ({step_name(self.restart.index)}); give a later --end-time")
+                raise PsphError(
+                    f"time.end: {end:g} s is not after t = {self.restart.time:.6g} s, where the run "
+                    f"in {self.out_dir} stopped ({step_name(self.restart.index)}); give a later --end-time"
+                )
             with StopOnSignal(s):
                 if self.settle_pipeline is not None:
                     bar = self._progress(self.settle_plan["time"], f"{scene['name']} settling")
@@ -256,7 +282,7 @@ class Simulation:
                     self._advance(end, interval, max_steps, observers)
                 finally:
                     self.wall_seconds = time.perf_counter() - wall0
-                    self.cpu_seconds = time.process_time() - cpu0     # this rank's: below wall on a shared core
+                    self.cpu_seconds = time.process_time() - cpu0  # this rank's: below wall on a shared core
                     self.steps_run = s.step - steps0
             status = "ok"
         except (BlowUp, Interrupted) as e:  # detected through the global reduce: every rank is here together
@@ -323,10 +349,14 @@ class Simulation:
     def _interrupted(self):
         s = self.state
         where = os.path.join(self.out_dir, "snapshots.h5") if self.out_dir else None
-        last = (f"; the last snapshot is {step_name(self.outputs - 1)} (t = {s.t:.6g} s) in {where}" if where
-                else "; nothing was written (no output directory)")
-        return Interrupted(f"stopped by {signal.Signals(s.stop).name} at step {s.step} (t = {s.t:.6g} s){last}",
-                           s.stop, self.out_dir)
+        last = (
+            f"; the last snapshot is {step_name(self.outputs - 1)} (t = {s.t:.6g} s) in {where}"
+            if where
+            else "; nothing was written (no output directory)"
+        )
+        return Interrupted(
+            f"stopped by {signal.Signals(s.stop).name} at step {s.step} (t = {s.t:.6g} s){last}", s.stop, self.out_dir
+        )
 
     def close(self):
         """Release the output directory for the next run."""
@@ -344,8 +374,10 @@ class Simulation:
         s = self.state
         what = text or f"{CAUSES.get(cause, 'unknown cause')} (particle id {pid})"
         if self.stepping is not self.pipeline:
-            return (f"blow-up while settling (initial.settle_time) at step {s.step} (t = {s.t:.6g} s "
-                    f"before the start): {what}")
+            return (
+                f"blow-up while settling (initial.settle_time) at step {s.step} (t = {s.t:.6g} s "
+                f"before the start): {what}"
+            )
         where = os.path.join(self.out_dir, "snapshots.h5") if self.out_dir else "(no output directory)"
         last = f"last good snapshot Step#{self.outputs - 1} kept in {where}" if self.outputs else "no snapshot written"
         return f"blow-up at step {s.step} (t = {s.t:.6g} s): {what}; {last}"
@@ -353,20 +385,38 @@ class Simulation:
     def run_log(self, status="ok", message=""):
         comm = self.comm
         timers = {k: {"calls": v[0], "seconds": v[1]} for k, v in self.pipeline.timers.items()}
-        per_rank = comm.gather(dict(rank=comm.rank, owned=self.state.i1 - self.state.i0,
-                                    kernels=timers, comm_seconds=self.domain.comm.seconds,
-                                    bytes_sent=comm.bytes_sent, wall_reflections=self.wall_reflections(),
-                                    **self.domain.stats()))
+        per_rank = comm.gather(
+            dict(
+                rank=comm.rank,
+                owned=self.state.i1 - self.state.i0,
+                kernels=timers,
+                comm_seconds=self.domain.comm.seconds,
+                bytes_sent=comm.bytes_sent,
+                wall_reflections=self.wall_reflections(),
+                **self.domain.stats(),
+            )
+        )
         steps = max(self.steps_run, 1)
-        log = dict(scene=self.scene["name"], status=status, message=message, ranks=comm.size,
-                   physics=self.physics, pipeline=self.pipeline.names(),
-                   particles=dict(self.counts, total=self.n_total),
-                   steps=self.steps_run, simulated_time=self.state.t, wall_seconds=self.wall_seconds,
-                   particle_steps_per_second=self.n_total * self.steps_run / max(self.wall_seconds, 1e-12),
-                   kernels=timers, rebalances=self.domain.rebalances, per_rank=per_rank,
-                   bytes_exchanged_per_step=sum(r["bytes_sent"] for r in per_rank) / steps if per_rank else 0,
-                   wall_reflections=sum(r["wall_reflections"] for r in per_rank) if per_rank else 0,
-                   psph_version=psph.__version__, versions=software_versions())
+        log = dict(
+            scene=self.scene["name"],
+            status=status,
+            message=message,
+            ranks=comm.size,
+            physics=self.physics,
+            pipeline=self.pipeline.names(),
+            particles=dict(self.counts, total=self.n_total),
+            steps=self.steps_run,
+            simulated_time=self.state.t,
+            wall_seconds=self.wall_seconds,
+            particle_steps_per_second=self.n_total * self.steps_run / max(self.wall_seconds, 1e-12),
+            kernels=timers,
+            rebalances=self.domain.rebalances,
+            per_rank=per_rank,
+            bytes_exchanged_per_step=sum(r["bytes_sent"] for r in per_rank) / steps if per_rank else 0,
+            wall_reflections=sum(r["wall_reflections"] for r in per_rank) if per_rank else 0,
+            psph_version=psph.__version__,
+            versions=software_versions(),
+        )
         if self.settle_log is not None:
             log["settle"] = self.settle_log
         if self.restart is not None:
@@ -394,7 +444,7 @@ class StopOnSignal:
     handlers apply."""
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
-    PATIENCE = 3.0   # s: a terminal and mpiexec may both deliver one Ctrl-C
+    PATIENCE = 3.0  # s: a terminal and mpiexec may both deliver one Ctrl-C
 
     def __init__(self, state, clock=time.monotonic):
         self.state, self.clock = state, clock
@@ -455,9 +505,14 @@ class SnapshotOutput(RunObserver):
 
     def __init__(self, sim):
         resume = sim.restart.index if sim.restart is not None else None
-        self.writer = SafeSnapshotWriter(os.path.join(sim.out_dir, "snapshots.h5"), sim.comm,
-                                         scene_to_toml(sim.scene), psph.__version__, resume_after=resume,
-                                         versions=software_versions())
+        self.writer = SafeSnapshotWriter(
+            os.path.join(sim.out_dir, "snapshots.h5"),
+            sim.comm,
+            scene_to_toml(sim.scene),
+            psph.__version__,
+            resume_after=resume,
+            versions=software_versions(),
+        )
 
     def output(self, sim, index, row, checkpoint):
         s = sim.state
@@ -476,14 +531,17 @@ class DiagnosticsOutput(RunObserver):
         point = sim.restart
 
         def start():
-            self.csv = (DiagnosticsCSV(path) if point is None
-                        else restarts.reopen_diagnostics(path, point.diagnostics_rows))
+            self.csv = (
+                DiagnosticsCSV(path) if point is None else restarts.reopen_diagnostics(path, point.diagnostics_rows)
+            )
+
         on_rank0(self.comm, start, lambda exc: writer.output_error(exc, path))
 
     def output(self, sim, index, row, checkpoint):
         if not checkpoint:
-            on_rank0(self.comm, lambda: self.csv.write_row(row),
-                     lambda exc: self.writer.output_error(exc, self.csv.path))
+            on_rank0(
+                self.comm, lambda: self.csv.write_row(row), lambda exc: self.writer.output_error(exc, self.csv.path)
+            )
 
 
 class RunLogOutput(RunObserver):
@@ -510,10 +568,17 @@ class Progress(RunObserver):
         self.next_mark = math.floor(self.fraction(start) / self.LINE_EVERY + 1e-9) * self.LINE_EVERY + self.LINE_EVERY
         if self.stream.isatty():
             from tqdm import tqdm
-            self.bar = tqdm(total=self.end, initial=self.start, desc=label, unit="s", mininterval=0.5,
-                            file=self.stream, dynamic_ncols=True,
-                            bar_format="{desc}: {percentage:3.0f}%|{bar}| t={n:.4g}/{total:.4g} s "
-                                       "[{elapsed}<{remaining}]")
+
+            self.bar = tqdm(
+                total=self.end,
+                initial=self.start,
+                desc=label,
+                unit="s",
+                mininterval=0.5,
+                file=self.stream,
+                dynamic_ncols=True,
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| t={n:.4g}/{total:.4g} s [{elapsed}<{remaining}]",
+            )
 
     def fraction(self, t):
         return min(t, self.end) / self.end if self.end > 0 else 1.0
@@ -524,7 +589,7 @@ class Progress(RunObserver):
     def update(self, t):
         t = min(t, self.end)
         if self.bar is not None:
-            self.bar.update(t - self.bar.n)   # tqdm redraws at most every mininterval
+            self.bar.update(t - self.bar.n)  # tqdm redraws at most every mininterval
             return
         done = self.fraction(t)
         if done + 1e-12 < self.next_mark:
@@ -532,8 +597,11 @@ class Progress(RunObserver):
         wall = time.perf_counter() - self.t0
         rate = (t - self.start) / wall if wall > 0 else 0.0
         left = f", about {_duration((self.end - t) / rate)} left" if rate > 0 and t < self.end else ""
-        print(f"{self.label}: t = {t:.4g} / {self.end:.4g} s ({100 * done:.0f} %), {_duration(wall)} wall{left}",
-              file=self.stream, flush=True)
+        print(
+            f"{self.label}: t = {t:.4g} / {self.end:.4g} s ({100 * done:.0f} %), {_duration(wall)} wall{left}",
+            file=self.stream,
+            flush=True,
+        )
         while self.next_mark <= done + 1e-12:
             self.next_mark += self.LINE_EVERY
 

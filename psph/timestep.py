@@ -6,6 +6,7 @@ conduction condition (eq. 4), each with its safety constant from the scene's [ti
   dt_force      = C_f   sqrt(h / (3 |a|_max))
   dt_conduction = C_k   min_i rho_i cp_i h^2 / kappa_i
 """
+
 import math
 
 import numpy as np

@@ -1,4 +1,5 @@
 """Smoke tests of `python -m psph bench` (never of its speed: the machine may be shared)."""
+
 import importlib.util
 import json
 import re
@@ -37,9 +38,27 @@ def test_sizes_steps_and_table():
 @pytest.mark.slow
 def test_bench_command_with_two_sizes_writes_json(tmp_path):
     out = tmp_path / "bench.json"
-    proc = subprocess.run([sys.executable, "-m", "psph", "bench", "--particles", "400,900", "--steps", "2",
-                           "--repeat", "1", "--np", "1", "--json", str(out)], capture_output=True, text=True,
-                          timeout=600)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "psph",
+            "bench",
+            "--particles",
+            "400,900",
+            "--steps",
+            "2",
+            "--repeat",
+            "1",
+            "--np",
+            "1",
+            "--json",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "O(N) scaling" in proc.stdout
     # the product's own figures only: no targets, no ratio to another code's stored figure
@@ -51,8 +70,26 @@ def test_bench_command_with_two_sizes_writes_json(tmp_path):
 
 
 def bench_command(*extra, timeout=1800):
-    return subprocess.run([sys.executable, "-m", "psph", "bench", "--particles", "400", "--steps", "2",
-                           "--repeat", "1", "--np", "1", *extra], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "psph",
+            "bench",
+            "--particles",
+            "400",
+            "--steps",
+            "2",
+            "--repeat",
+            "1",
+            "--np",
+            "1",
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 @pytest.mark.skipif(importlib.util.find_spec("pysph") is not None, reason="PySPH is installed here")

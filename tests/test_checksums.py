@@ -1,6 +1,7 @@
 """Bitwise regression: short runs of every built-in and test scene give the recorded checksums
 (tests/regression/checksums.json). A change meant to change physics updates the file with
 `python -m tests.regression.checksums --update` and says which checksums changed and why."""
+
 import pytest
 
 from psph.parallel import Comm
@@ -17,4 +18,5 @@ def test_every_case_has_a_reference():
 def test_snapshots_bitwise_unchanged(case, tmp_path):
     assert run_case(case, Comm(), tmp_path) == REFERENCE[case[0]], (
         f"{case[0]}: snapshots differ from the recorded checksum (a physics change? then update "
-        "tests/regression/checksums.json and say why)")
+        "tests/regression/checksums.json and say why)"
+    )

@@ -1,5 +1,6 @@
 """The command line as a user meets it (subprocesses of `python -m psph`): the `check`
 report of the time-step limits, clear errors for bad scenes, and blow-up handling."""
+
 import json
 import os
 import re
@@ -18,11 +19,18 @@ SCENES = ROOT / "tests" / "scenes"
 
 def psph(*args, timeout=300):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
-    return subprocess.run([sys.executable, "-m", "psph", *map(str, args)], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "psph", *map(str, args)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 # ------------------------------------------------------------------ check: eq. (4) binds
+
 
 def test_check_reports_the_binding_conduction_limit():
     result = psph("check", "solid-conduction")
@@ -45,7 +53,7 @@ def test_check_reports_the_binding_conduction_limit():
 
 # ------------------------------------------------------------------ bad scenes
 
-GOOD = (SCENES / "cli-test.toml").read_text()   # a small motionless solid; each BAD differs in one place
+GOOD = (SCENES / "cli-test.toml").read_text()  # a small motionless solid; each BAD differs in one place
 
 BAD = {  # name: (text replaced, replacement, expected message)
     "unknown-key": ("gamma = 7.0", "gama = 7.0", "eos.gama: unknown key, did you mean eos.gamma?"),
@@ -73,7 +81,7 @@ def test_bad_scene_gives_one_clear_error(tmp_path, command, problem):
     errors = [line for line in result.stderr.splitlines() if line.startswith("psph: error:")]
     assert len(errors) == 1, result.stderr
     assert message in errors[0], errors[0]
-    assert result.stderr.strip() == errors[0], result.stderr   # nothing but the one line
+    assert result.stderr.strip() == errors[0], result.stderr  # nothing but the one line
     assert not (tmp_path / "out").exists()
 
 
@@ -88,20 +96,36 @@ def test_base_of_the_bad_scenes_is_valid(tmp_path):
 
 # ------------------------------------------------------------------ blow-up
 
+
 def test_blow_up_stops_with_exit_3_and_keeps_earlier_snapshots(tmp_path):
     # a fluid at rest under gravity compresses by ~0.4 % as it settles; a density band of
     # +-0.1 % is crossed after a few hundredths of a second, after two snapshots
     out = tmp_path / "out"
-    result = psph(SCENES / "hydrostatic-tank.toml", "--set", "checks.density_band=[0.999, 1.001]",
-                  "--set", "material.mu=0.001", "--set", "time.end=0.1", "--set", "time.output_interval=0.005",
-                  "--out", out, "--no-progress", "--no-plot")
+    result = psph(
+        SCENES / "hydrostatic-tank.toml",
+        "--set",
+        "checks.density_band=[0.999, 1.001]",
+        "--set",
+        "material.mu=0.001",
+        "--set",
+        "time.end=0.1",
+        "--set",
+        "time.output_interval=0.005",
+        "--out",
+        out,
+        "--no-progress",
+        "--no-plot",
+    )
     assert result.returncode == 3, (result.stdout, result.stderr)
     assert "Traceback" not in result.stderr
     lines = [line for line in result.stderr.splitlines() if "blow-up at step" in line]
     assert len(lines) == 1, result.stderr
     msg = lines[0]
-    match = re.search(r"blow-up at step (\d+) \(t = ([0-9.eE+-]+) s\): (.+?); "
-                      r"last good snapshot Step#(\d+) kept in (.+)$", msg)
+    match = re.search(
+        r"blow-up at step (\d+) \(t = ([0-9.eE+-]+) s\): (.+?); "
+        r"last good snapshot Step#(\d+) kept in (.+)$",
+        msg,
+    )
     assert match, msg
     step, t, cause, last, where = int(match[1]), float(match[2]), match[3], int(match[4]), match[5]
     assert cause.startswith("density outside the allowed band (checks.density_band)"), cause

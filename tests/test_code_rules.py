@@ -1,4 +1,5 @@
 """Rules of the code base that a reader relies on: MPI lives in psph.parallel only."""
+
 import ast
 from pathlib import Path
 
@@ -15,8 +16,11 @@ def imported_modules(path: Path):
 
 def test_mpi4py_is_imported_only_in_psph_parallel():
     parallel = PACKAGE / "parallel"
-    importers = sorted(str(p.relative_to(PACKAGE)) for p in PACKAGE.rglob("*.py")
-                       if any(m == "mpi4py" or m.startswith("mpi4py.") for m in imported_modules(p)))
+    importers = sorted(
+        str(p.relative_to(PACKAGE))
+        for p in PACKAGE.rglob("*.py")
+        if any(m == "mpi4py" or m.startswith("mpi4py.") for m in imported_modules(p))
+    )
     assert importers, "no module imports mpi4py: the scan is not looking at the package"
     outside = [p for p in importers if not (PACKAGE / p).is_relative_to(parallel)]
     assert outside == [], f"mpi4py imported outside psph/parallel/: {outside}"
@@ -29,13 +33,21 @@ def test_kernels_unpack_their_fields_in_the_declared_order():
     import textwrap
 
     from psph.physics import boundaries, density, integrate, rates, stabilisers
-    kernels = {integrate.check_state: integrate.CHECKED,
-               density.number_density: density.SUMMATION, density.number_density_rate: density.CONTINUITY,
-               boundaries.wall_pressure: boundaries.WALL_CONDITION, rates.interaction_rates: rates.RATES,
-               stabilisers.shift_positions: stabilisers.SHIFTING}
+
+    kernels = {
+        integrate.check_state: integrate.CHECKED,
+        density.number_density: density.SUMMATION,
+        density.number_density_rate: density.CONTINUITY,
+        boundaries.wall_pressure: boundaries.WALL_CONDITION,
+        rates.interaction_rates: rates.RATES,
+        stabilisers.shift_positions: stabilisers.SHIFTING,
+    }
     for kernel, declared in kernels.items():
         tree = ast.parse(textwrap.dedent(inspect.getsource(kernel.py_func)))
-        unpacked = [tuple(e.id for e in node.targets[0].elts) for node in ast.walk(tree)
-                    if isinstance(node, ast.Assign) and isinstance(node.value, ast.Name) and node.value.id == "fields"]
+        unpacked = [
+            tuple(e.id for e in node.targets[0].elts)
+            for node in ast.walk(tree)
+            if isinstance(node, ast.Assign) and isinstance(node.value, ast.Name) and node.value.id == "fields"
+        ]
         assert unpacked == [declared.order], kernel.__name__
     assert set(rates.MOMENTUM_HALO + rates.CONDUCTION_HALO) <= set(rates.RATES.order)

@@ -5,6 +5,7 @@ one message, and --restart continues bitwise), one run per output directory (a l
 overwrite), snapshots readable at every moment (SIGKILL at random moments), a full disk (a clear
 error, a restart after the directory moved), restart rules, and progress output.
 """
+
 import os
 import random
 import shutil
@@ -28,8 +29,12 @@ from test_restart import BOX as RESTART_BOX, env as restart_env  # noqa: E402
 
 # test_restart's box at a finer spacing, longer: 400 fluid particles, walls, heat and motion,
 # about 3500 steps to t = 30 s, a few seconds' work.
-BOX = RESTART_BOX.replace('"restart-box"', '"fault-box"').replace("dx = 0.02", "dx = 0.01") \
-    .replace("end = 6.0", "end = 30.0").replace("output_interval = 1.5", "output_interval = 3.0")
+BOX = (
+    RESTART_BOX.replace('"restart-box"', '"fault-box"')
+    .replace("dx = 0.02", "dx = 0.01")
+    .replace("end = 6.0", "end = 30.0")
+    .replace("output_interval = 1.5", "output_interval = 3.0")
+)
 assert "dx = 0.01" in BOX and "end = 30.0" in BOX and "output_interval = 3.0" in BOX
 
 
@@ -51,8 +56,15 @@ def psph(*args, np_=1, timeout=300):
 
 def start(*args, np_=1):
     """A run in its own process group (as a shell starts a job)."""
-    return subprocess.Popen(command(args, np_), cwd=ROOT, env=env(), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    return subprocess.Popen(
+        command(args, np_),
+        cwd=ROOT,
+        env=env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
 
 
 def wait_for_rows(out, rows, proc, timeout=120):
@@ -96,9 +108,17 @@ def box(tmp_path_factory):
 
 # ---------------------------------------------------------------- signals
 
-@pytest.mark.parametrize("np_, sig, target", [(1, signal.SIGINT, "group"), (1, signal.SIGTERM, "process"),
-                                              (2, signal.SIGINT, "group"), (2, signal.SIGTERM, "process")],
-                         ids=["1-rank-ctrl-c", "1-rank-sigterm", "2-ranks-ctrl-c", "2-ranks-sigterm-to-mpiexec"])
+
+@pytest.mark.parametrize(
+    "np_, sig, target",
+    [
+        (1, signal.SIGINT, "group"),
+        (1, signal.SIGTERM, "process"),
+        (2, signal.SIGINT, "group"),
+        (2, signal.SIGTERM, "process"),
+    ],
+    ids=["1-rank-ctrl-c", "1-rank-sigterm", "2-ranks-ctrl-c", "2-ranks-sigterm-to-mpiexec"],
+)
 def test_a_signal_stops_every_rank_and_restart_continues_bitwise(box, tmp_path, np_, sig, target):
     base, scene = box
     out = tmp_path / "run"
@@ -111,9 +131,9 @@ def test_a_signal_stops_every_rank_and_restart_continues_bitwise(box, tmp_path, 
     assert time.monotonic() - sent < 15, "the run did not stop within seconds"
     assert proc.returncode == 128 + sig, stderr
     name = signal.Signals(sig).name
-    assert stderr.count(f"stopped by {name} at step") == 1, stderr   # once, not once per rank
+    assert stderr.count(f"stopped by {name} at step") == 1, stderr  # once, not once per rank
     assert f"--restart {out}" in stderr and "Traceback" not in stderr
-    with h5py.File(out / "snapshots.h5", "r") as f:   # what the message names is there
+    with h5py.File(out / "snapshots.h5", "r") as f:  # what the message names is there
         last = max(int(k[5:]) for k in f)
         assert int(f[f"Step#{last}"].attrs["complete"]) == 1
     result = psph(scene, "--restart", out, "--no-plot", "--no-progress", np_=np_)
@@ -148,24 +168,27 @@ def test_ctrl_c_before_the_steps_ends_both_ranks(box, tmp_path):
 def test_a_second_ctrl_c_a_while_after_the_first_stops_at_once():
     from types import SimpleNamespace
     from psph.simulation import StopOnSignal
+
     state = SimpleNamespace(stop_requested=0)
     clock = iter([100.0, 101.0, 104.5])
     stopper = StopOnSignal(state, clock=lambda: next(clock))
     stopper._handle(signal.SIGINT, None)
-    assert state.stop_requested == signal.SIGINT        # a request, agreed at the next step
-    stopper._handle(signal.SIGINT, None)                # the same Ctrl-C from the terminal and mpiexec
-    with pytest.raises(KeyboardInterrupt):              # a second one, later: now
+    assert state.stop_requested == signal.SIGINT  # a request, agreed at the next step
+    stopper._handle(signal.SIGINT, None)  # the same Ctrl-C from the terminal and mpiexec
+    with pytest.raises(KeyboardInterrupt):  # a second one, later: now
         stopper._handle(signal.SIGINT, None)
 
 
 # ---------------------------------------------------------------- one run per output directory
 
+
 def test_a_second_run_into_a_busy_directory_is_refused(box, tmp_path):
     from psph.io.rundir import RunDirectory
     from psph.parallel import Comm
+
     _, scene = box
     out = tmp_path / "busy"
-    holder = RunDirectory(out, Comm())      # this process holds the run's lock
+    holder = RunDirectory(out, Comm())  # this process holds the run's lock
     try:
         result = psph(scene, "--out", out, "--no-plot", "--no-progress")
     finally:
@@ -240,7 +263,7 @@ def test_snapshots_stay_readable_when_the_writer_is_killed_at_random_moments(tmp
     for seed in range(12):
         proc = subprocess.Popen([sys.executable, str(script), str(h5), str(seed)], env=env())
         if seed % 2 == 0:
-            time.sleep(rng.uniform(0.8, 2.5))   # interpreter start-up, then a few steps
+            time.sleep(rng.uniform(0.8, 2.5))  # interpreter start-up, then a few steps
             proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=120)
         assert proc.returncode in (9, -signal.SIGKILL)
@@ -277,13 +300,19 @@ def test_a_killed_run_can_be_plotted_and_measured(box, tmp_path):
 
 # ---------------------------------------------------------------- disk full
 
+
 @pytest.fixture
 def small_disk(tmp_path):
     """A 1 MB tmpfs (root only), else skip."""
     mount = tmp_path / "small"
     mount.mkdir()
-    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(mount)],
-                                           capture_output=True).returncode != 0:
+    if (
+        os.geteuid() != 0
+        or subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(mount)], capture_output=True
+        ).returncode
+        != 0
+    ):
         pytest.skip("needs root to mount a small tmpfs")
     yield mount
     subprocess.run(["umount", "-l", str(mount)], check=False)
@@ -310,22 +339,27 @@ def test_an_injected_disk_full_names_the_last_complete_snapshot(tmp_path, monkey
     import errno
     from psph.errors import OutputError
     from psph.io import safe_snapshots
+
     h5 = tmp_path / "snapshots.h5"
     writer = safe_snapshots.SafeSnapshotWriter(h5, None, 'name = "x"', "test")
     fields = {"id": np.arange(10), "x": np.zeros(10)}
     writer.write(0, 0.0, 0, fields)
     writer.write(1, 0.5, 7, fields)
 
-    class FullDisk:   # os, but every write finds the disk full
+    class FullDisk:  # os, but every write finds the disk full
         def __getattr__(self, name):
             return getattr(os, name)
 
         @staticmethod
         def write(fd, data):
             raise OSError(errno.ENOSPC, "No space left on device")
+
     monkeypatch.setattr(safe_snapshots, "os", FullDisk())
-    with pytest.raises(OutputError, match=r"the disk is full while writing Step#2 \(t = 1 s\); the last complete "
-                                          r"snapshot is Step#1 \(t = 0.5 s\)"):
+    with pytest.raises(
+        OutputError,
+        match=r"the disk is full while writing Step#2 \(t = 1 s\); the last complete "
+        r"snapshot is Step#1 \(t = 0.5 s\)",
+    ):
         writer.write(2, 1.0, 9, fields)
     monkeypatch.undo()
     assert [s[0] for s in list_steps(h5)] == [0, 1]
@@ -333,6 +367,7 @@ def test_an_injected_disk_full_names_the_last_complete_snapshot(tmp_path, monkey
 
 
 # ---------------------------------------------------------------- restart rules
+
 
 @pytest.fixture(scope="module")
 def stopped(box):
@@ -343,9 +378,14 @@ def stopped(box):
     return out
 
 
-@pytest.mark.parametrize("change, shown", [("eos.gamma=7", "eos.gamma: 7 here but 4"),
-                                           ("material.kappa=500", "material.kappa: 500 here but"),
-                                           ("walls.left.T=0", "walls.left.T: 0 here but 80")])
+@pytest.mark.parametrize(
+    "change, shown",
+    [
+        ("eos.gamma=7", "eos.gamma: 7 here but 4"),
+        ("material.kappa=500", "material.kappa: 500 here but"),
+        ("walls.left.T=0", "walls.left.T: 0 here but 80"),
+    ],
+)
 def test_restart_with_changed_physics_is_refused_naming_the_key(box, stopped, tmp_path, change, shown):
     _, scene = box
     out = tmp_path / "changed"
@@ -362,8 +402,9 @@ def test_restart_may_change_when_to_stop_and_how_often_to_write(box, stopped, tm
     _, scene = box
     out = tmp_path / "longer"
     shutil.copytree(stopped, out)
-    result = psph(scene, "--restart", out, "--end-time", 9.0, "--set", "time.output_interval=1.5",
-                  "--no-plot", "--no-progress")
+    result = psph(
+        scene, "--restart", out, "--end-time", 9.0, "--set", "time.output_interval=1.5", "--no-plot", "--no-progress"
+    )
     assert result.returncode == 0, result.stderr
     assert [s[1] for s in list_steps(out / "snapshots.h5")] == [0.0, 3.0, 6.0, 7.5, 9.0]
 
@@ -373,11 +414,14 @@ def test_restart_with_an_end_time_not_after_the_restart_is_an_error(box, stopped
     _, scene = box
     result = psph(scene, "--restart", stopped, "--end-time", end, "--no-plot", "--no-progress")
     assert result.returncode == 2
-    assert result.stderr.startswith(f"psph: error: time.end: {end:g} s is not after t = 6 s") \
+    assert (
+        result.stderr.startswith(f"psph: error: time.end: {end:g} s is not after t = 6 s")
         and "--end-time" in result.stderr
+    )
 
 
 # ---------------------------------------------------------------- progress
+
 
 def test_progress_without_a_terminal_is_a_line_every_few_percent(box, tmp_path):
     _, scene = box
@@ -390,15 +434,25 @@ def test_progress_without_a_terminal_is_a_line_every_few_percent(box, tmp_path):
 
 
 def test_settling_is_announced_shown_and_counted_in_check(tmp_path):
-    result = psph("heated-box", "--set", "initial.settle_time=2", "--set", "particles.dx=0.05", "--end-time", 0.5,
-                  "--out", tmp_path / "hb", "--no-plot")
+    result = psph(
+        "heated-box",
+        "--set",
+        "initial.settle_time=2",
+        "--set",
+        "particles.dx=0.05",
+        "--end-time",
+        0.5,
+        "--out",
+        tmp_path / "hb",
+        "--no-plot",
+    )
     assert result.returncode == 0, result.stderr
     note = [line for line in result.stdout.splitlines() if line.startswith("settling: 2 s")]
     assert note and "about" in note[0] and "--set initial.settle_time=0" in note[0]
     assert "heated-box settling: t = 2 / 2 s (100 %)" in result.stderr
     check = psph("check", "heated-box", "--set", "initial.settle_time=2", "--set", "particles.dx=0.05")
     assert check.returncode == 0, check.stderr
-    assert note[0].split(" at dt")[0] in check.stdout   # the same estimate
+    assert note[0].split(" at dt")[0] in check.stdout  # the same estimate
     skipped = psph("check", "heated-box", "--set", "initial.settle_time=0", "--set", "particles.dx=0.05")
     assert skipped.returncode == 0 and "settling:" not in skipped.stdout, skipped.stderr
 
@@ -417,8 +471,7 @@ def test_the_bar_redraws_in_a_terminal(box, tmp_path):
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
-            screen = subprocess.run([tmux, "capture-pane", "-p", "-t", session], capture_output=True,
-                                    text=True).stdout
+            screen = subprocess.run([tmux, "capture-pane", "-p", "-t", session], capture_output=True, text=True).stdout
             bars = [row for row in screen.splitlines() if row.startswith("fault-box: ") and "%|" in row]
             if bars:
                 seen.append(int(bars[-1].split(":")[1].split("%")[0]))
@@ -427,5 +480,5 @@ def test_the_bar_redraws_in_a_terminal(box, tmp_path):
             time.sleep(0.3)
     finally:
         subprocess.run([tmux, "kill-session", "-t", session], capture_output=True)
-    assert len(set(p for p in seen if 0 < p < 100)) >= 2, seen   # redrawn mid-run, not only at the end
+    assert len(set(p for p in seen if 0 < p < 100)) >= 2, seen  # redrawn mid-run, not only at the end
     assert seen == sorted(seen) and seen[-1] == 100

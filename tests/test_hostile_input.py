@@ -2,6 +2,7 @@
 `python -m psph`, on 1 rank and under `mpiexec -n 2`): every case ends with one line
 `psph: error: <field>: ...` (exit 2), printed once however many ranks run, never a traceback or a
 hang; output stays where the user said; `check` tells what a run will cost."""
+
 import os
 import re
 import signal
@@ -14,7 +15,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DEADLINE = 120.0
 
-SMALL = (ROOT / "tests" / "scenes" / "cli-test.toml").read_text()   # a small motionless solid, end = 1 s
+SMALL = (ROOT / "tests" / "scenes" / "cli-test.toml").read_text()  # a small motionless solid, end = 1 s
 
 
 def mpiexec():
@@ -26,20 +27,26 @@ def mpiexec():
 
 def psph(*args, ranks=1, cwd=None, timeout=DEADLINE):
     """Run `python -m psph ARGS` (under mpiexec -n ranks when ranks > 1) in cwd; the CompletedProcess."""
-    env = dict(os.environ, OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1",
-               PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
+    env = dict(
+        os.environ,
+        OMP_NUM_THREADS="1",
+        NUMBA_NUM_THREADS="1",
+        PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])),
+    )
     cmd = [sys.executable, "-m", "psph", *map(str, args)]
     if ranks > 1:
         cmd = [mpiexec(), "-n", str(ranks)] + cmd
-    proc = subprocess.Popen(cmd, cwd=cwd or ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        cmd, cwd=cwd or ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
     try:
         out, err = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)   # the job this test started
+        os.killpg(proc.pid, signal.SIGKILL)  # the job this test started
         out, err = proc.communicate()
-        pytest.fail(f"psph {' '.join(map(str, args))} on {ranks} rank(s) still ran after {timeout:.0f} s\n"
-                    f"{err[-2000:]}")
+        pytest.fail(
+            f"psph {' '.join(map(str, args))} on {ranks} rank(s) still ran after {timeout:.0f} s\n{err[-2000:]}"
+        )
     return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 
 
@@ -64,6 +71,7 @@ def small(tmp_path):
 
 # ---------------------------------------------------------------- first contact
 
+
 def test_no_command_prints_help():
     result = psph()
     assert result.returncode == 0 and "usage:" in result.stdout and "demo" in result.stdout, result
@@ -80,14 +88,16 @@ def test_case_without_a_scene_runs_the_demo(tmp_path, ranks):
 @pytest.mark.parametrize("ranks", [1, 2])
 def test_a_bad_command_line_or_scene_is_reported_once(tmp_path, ranks):
     one_error(psph("case", "--bogus", ranks=ranks), "unrecognized arguments: --bogus")
-    one_error(psph("check", "demo", "--set", "eos.gama=3", ranks=ranks),
-              "eos.gama: unknown key, did you mean eos.gamma?")
+    one_error(
+        psph("check", "demo", "--set", "eos.gama=3", ranks=ranks), "eos.gama: unknown key, did you mean eos.gamma?"
+    )
     one_error(psph("demo", "--out", tmp_path / "o", "--set", "material.kappa=-1", ranks=ranks), "material.kappa")
     assert not (tmp_path / "o").exists()
 
 
 def test_switching_the_eos_law_replaces_its_keys(tmp_path):
     from psph.scene import load_scene
+
     notes = []
     scene = load_scene("demo", ["eos.law=morris"], notes)
     demo = load_scene("demo")
@@ -100,8 +110,9 @@ def test_switching_the_eos_law_replaces_its_keys(tmp_path):
     with pytest.raises(Exception, match="eos.c0_sq: used only by law"):
         load_scene("demo", ["eos.law=morris", "eos.c0_sq=0.05"])
     # the README's example runs
-    result = psph("demo", "--set", "eos.law=morris", "--end-time", "0.1", "--no-progress", "--no-plot",
-                  "--out", tmp_path / "o")
+    result = psph(
+        "demo", "--set", "eos.law=morris", "--end-time", "0.1", "--no-progress", "--no-plot", "--out", tmp_path / "o"
+    )
     assert result.returncode == 0, result.stderr
     assert "psph: note: eos.law = 'morris' (was 'energy')" in result.stderr
 
@@ -120,13 +131,14 @@ def test_sweep_figure_of_another_field_keeps_the_temperature_figure(tmp_path, sm
 def test_dtconst_table_gives_units():
     from psph.studies.dtconst import COLUMNS, UNITS
     from psph.studies.sweep import format_table
+
     header = format_table([dict.fromkeys(COLUMNS, 0.0)], COLUMNS, UNITS).splitlines()[0]
     assert "err_max [C]" in header and "dt [s]" in header and "overshoot [C]" in header
 
 
 # ---------------------------------------------------------------- 1: no traceback from input
 
-HOSTILE_FILES = {   # name: (file bytes, expected fragment)
+HOSTILE_FILES = {  # name: (file bytes, expected fragment)
     "deep-arrays": (b"a = " + b"[" * 5000 + b"]" * 5000 + b"\n", "nested too deeply"),
     "deep-tables": (b"a = " + b"{b=" * 600 + b"1" + b"}" * 600 + b"\n", "nested too deeply"),
     "nul": (b'name = "x"\n\0\n', "NUL"),
@@ -145,7 +157,7 @@ def test_hostile_scene_files(tmp_path, problem):
     one_error(psph("check", path), fragment)
 
 
-HOSTILE_SETS = {   # --set values: (scene, [--set ...], field named, fragment)
+HOSTILE_SETS = {  # --set values: (scene, [--set ...], field named, fragment)
     "1e10-particles": ("demo", ["particles.dx=2e-6"], "particles.dx", "GB of memory"),
     "1e5-wall-layers": ("demo", ["walls.layers=100000"], "walls.layers", "GB of memory"),
     "c0_sq-overflow": ("demo", ["eos.c0_sq=1e200"], "eos.c0_sq", "out of range"),
@@ -171,7 +183,7 @@ def test_values_whose_derived_quantities_break_are_refused(tmp_path, problem, co
     args = [a for s in sets for a in ("--set", s)]
     extra = ["--out", tmp_path / "o", "--no-progress", "--no-plot"] if command == "case" else []
     line = one_error(psph(command, scene, *args, *extra), f"psph: error: {field}", fragment)
-    if "memory" in fragment:   # both figures and the machine's memory
+    if "memory" in fragment:  # both figures and the machine's memory
         assert re.search(r"about [0-9.e+]+ particles", line) and "this machine has" in line, line
     assert not (tmp_path / "o").exists()
 
@@ -185,6 +197,7 @@ def test_memory_estimate_is_close_to_the_layout():
     from psph.scene import load_scene
     from psph.scene.budget import estimate_particles
     from psph.scene.layout import build_layout
+
     for name in ("demo", "pipe", "poiseuille", "cavity", "solid-conduction"):
         scene = load_scene(name)
         est, lay = estimate_particles(scene), build_layout(scene)
@@ -193,6 +206,7 @@ def test_memory_estimate_is_close_to_the_layout():
 
 
 # ---------------------------------------------------------------- 2: runs that cannot advance
+
 
 @pytest.mark.parametrize("command", ["check", "case"])
 def test_a_time_step_that_underflows_is_refused(tmp_path, command):
@@ -207,20 +221,26 @@ def test_a_clock_that_stops_is_a_blow_up():
     from psph.parallel import Comm
     from psph.scene import load_scene
     from psph.simulation import Simulation
+
     sim = Simulation(load_scene("demo"), Comm.local())
-    sim.state.t = 1e20    # the demo's ~0.01 s step no longer moves the clock
+    sim.state.t = 1e20  # the demo's ~0.01 s step no longer moves the clock
     with pytest.raises(BlowUp, match=r"blow-up at step 0 \(t = 1e\+20 s\): the time step .* no longer advances"):
         sim.step()
 
 
 # ---------------------------------------------------------------- 3: output paths
 
+
 @pytest.mark.parametrize("ranks", [1, 2])
 def test_output_paths_that_cannot_hold_a_run(tmp_path, ranks):
     (tmp_path / "file").write_text("x")
-    for out, fragment in ((tmp_path / "file", "exists and is not a directory"),
-                          (tmp_path / "file" / "sub", "is a file"), ("/dev/null", "under /dev"),
-                          ("/proc/psph", "under /proc"), ("", "--out: empty path")):
+    for out, fragment in (
+        (tmp_path / "file", "exists and is not a directory"),
+        (tmp_path / "file" / "sub", "is a file"),
+        ("/dev/null", "under /dev"),
+        ("/proc/psph", "under /proc"),
+        ("", "--out: empty path"),
+    ):
         one_error(psph("demo", "--out", out, "--no-progress", ranks=ranks), fragment)
     one_error(psph("demo", "--restart", tmp_path / "file", ranks=ranks), "--restart")
 
@@ -243,8 +263,7 @@ def test_missing_parents_are_created_and_restart_takes_the_snapshot_file(tmp_pat
     result = psph("plot", out, "--png", tmp_path / "x" / "y" / "T.png")
     assert result.returncode == 0 and (tmp_path / "x" / "y" / "T.png").is_file(), result.stderr
     one_error(psph("plot", out, "--png", tmp_path / "a" / "b" / "run" / "snapshots.h5" / "T.png"), "--png")
-    result = psph(small, "--restart", out / "snapshots.h5", "--end-time", "0.4", "--no-progress",
-                  "--no-plot", ranks=2)
+    result = psph(small, "--restart", out / "snapshots.h5", "--end-time", "0.4", "--no-progress", "--no-plot", ranks=2)
     assert result.returncode == 0, result.stderr
     assert f"restart from {out / 'snapshots.h5'}" in result.stdout
     assert not (out / "snapshots.h5" / "snapshots.h5").exists()
@@ -252,9 +271,11 @@ def test_missing_parents_are_created_and_restart_takes_the_snapshot_file(tmp_pat
 
 # ---------------------------------------------------------------- 4: output stays under out/
 
+
 @pytest.mark.parametrize("name", ["../../escaped", "/tmp/psph-escaped-absolute", "..", "a/../../b"])
 def test_scene_name_never_leads_output_outside_out(tmp_path, name):
     from psph.io.paths import default_out, slug
+
     work = tmp_path / "work"
     work.mkdir()
     path = tmp_path / "scene.toml"
@@ -264,8 +285,9 @@ def test_scene_name_never_leads_output_outside_out(tmp_path, name):
     result = psph("sweep", path, "--set", "material.kappa=40,60", "--no-progress", cwd=work)
     assert result.returncode == 0, result.stderr
     made = sorted(p.name for p in (work / "out").iterdir())
-    assert made == sorted(os.path.basename(default_out(label, prefix))
-                          for label, prefix in ((name, ""), (f"{name}-kappa", "sweep-"))), made
+    assert made == sorted(
+        os.path.basename(default_out(label, prefix)) for label, prefix in ((name, ""), (f"{name}-kappa", "sweep-"))
+    ), made
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml", "work"]
     assert not Path("/tmp/psph-escaped-absolute").exists()
     assert "/" not in slug(name) and not slug(name).startswith(".")
@@ -273,13 +295,15 @@ def test_scene_name_never_leads_output_outside_out(tmp_path, name):
 
 # ---------------------------------------------------------------- 10: check tells the cost
 
+
 def test_check_reports_steps_from_the_fixed_dt_snapshots_and_disk():
     from psph.scene.budget import snapshot_bytes_per_particle
+
     result = psph("check", "demo", "--set", "time.dt=1e-5", "--set", "time.output_interval=1e-6")
     assert result.returncode == 0, result.stderr
     out = result.stdout
     steps = int(re.search(r"about (\d+) steps to t = 40 s", out).group(1))
-    assert steps == 40_000_000      # one step per output time: 40 s / 1e-6 s
+    assert steps == 40_000_000  # one step per output time: 40 s / 1e-6 s
     n = int(re.search(r"total: (\d+)", out).group(1))
     snaps = int(re.search(r"(\d+) snapshots of (\d+) particles x (\d+) B", out).group(1))
     assert snaps == 40_000_001 and snapshot_bytes_per_particle() == 156
@@ -293,6 +317,7 @@ def test_check_reports_steps_from_the_fixed_dt_snapshots_and_disk():
 def test_snapshot_bytes_match_the_file(tmp_path, small):
     from psph.scene.budget import snapshot_bytes_per_particle
     import h5py
+
     result = psph(small, "--out", tmp_path / "o", "--no-progress", "--no-plot")
     assert result.returncode == 0, result.stderr
     with h5py.File(tmp_path / "o" / "snapshots.h5") as f:
@@ -303,46 +328,61 @@ def test_snapshot_bytes_match_the_file(tmp_path, small):
 
 # ---------------------------------------------------------------- 11: no silent nonsense
 
-@pytest.mark.parametrize("sets, fragment", [
-    (["bodies[0].center=[5,5]"], "bodies[0].center: the body (centre [5.0, 5.0], radius 0.1 m) lies outside"),
-    (["bodies[0].radius=0.0001"], "bodies[0].radius: 0.0001 m: the body holds no particle"),
-])
+
+@pytest.mark.parametrize(
+    "sets, fragment",
+    [
+        (["bodies[0].center=[5,5]"], "bodies[0].center: the body (centre [5.0, 5.0], radius 0.1 m) lies outside"),
+        (["bodies[0].radius=0.0001"], "bodies[0].radius: 0.0001 m: the body holds no particle"),
+    ],
+)
 def test_bodies_that_cannot_exist(sets, fragment):
     one_error(psph("check", "pipe", *[a for s in sets for a in ("--set", s)]), fragment)
 
 
 def test_overlapping_bodies(tmp_path):
     text = (ROOT / "psph" / "scene" / "builtin" / "pipe.toml").read_text()
-    body = text[text.index("[[bodies]]"):]
-    body = body[:body.index("\n\n") + 1] if "\n\n" in body else body
+    body = text[text.index("[[bodies]]") :]
+    body = body[: body.index("\n\n") + 1] if "\n\n" in body else body
     path = tmp_path / "two.toml"
     path.write_text(text + "\n" + body.replace("center = [0.5, 0.3]", "center = [0.55, 0.3]"))
     one_error(psph("check", path), "bodies[1].center: the body overlaps bodies[0]")
 
 
 def test_a_region_covering_no_particle_is_a_warning():
-    result = psph("check", "solid-conduction", "--set", "initial.regions[0].point=[5,0]",
-                  "--set", "initial.regions[0].normal=[1,0]")
+    result = psph(
+        "check",
+        "solid-conduction",
+        "--set",
+        "initial.regions[0].point=[5,0]",
+        "--set",
+        "initial.regions[0].normal=[1,0]",
+    )
     assert result.returncode == 0, result.stderr
     assert "psph: warning: initial.regions[0]: covers no particle" in result.stderr
 
 
-@pytest.mark.parametrize("args, fragment", [
-    (["bench", "--np", "0"], "--np: must be >= 1 (got 0)"),
-    (["bench", "--steps", "-3"], "--steps: must be >= 1"),
-    (["study", "demo", "--np", "0"], "--np: must be >= 1"),
-    (["measure", "out", "all", "--average", "0"], "--average: must be >= 1"),
-    (["dtconst", "--reference", "nan"], "--reference: must be a finite number"),
-])
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["bench", "--np", "0"], "--np: must be >= 1 (got 0)"),
+        (["bench", "--steps", "-3"], "--steps: must be >= 1"),
+        (["study", "demo", "--np", "0"], "--np: must be >= 1"),
+        (["measure", "out", "all", "--average", "0"], "--average: must be >= 1"),
+        (["dtconst", "--reference", "nan"], "--reference: must be a finite number"),
+    ],
+)
 def test_counts_must_be_positive(args, fragment):
     one_error(psph(*args), fragment)
 
 
 # ---------------------------------------------------------------- 12: stable default constants
 
+
 def test_lattice_stability_limits():
     from psph.physics.conduction import ETA2_OVER_H2
     from psph.sph.kernels import CUBIC, WENDLAND, lattice_diffusion_limit
+
     # cubic at h/dx = 1.3 in the bulk: the README's measured 0.353 (scene matrix eigenvalues: 0.3530)
     assert lattice_diffusion_limit(CUBIC, 1.3, ETA2_OVER_H2, 1.0) == pytest.approx(0.3530, abs=3e-4)
     # Wendland at 2.5 beside a fixed-temperature wall: 0.25 fails, 0.15 holds
@@ -353,11 +393,12 @@ def test_lattice_stability_limits():
 def test_default_constants_of_the_built_in_scenes():
     from psph.scene import list_builtin, load_scene
     from psph.scene.budget import stability_limit
+
     for name, _ in list_builtin():
         scene = load_scene(name)
-        expected = 0.1537 if name == "cavity" else 0.25      # the cavity: Wendland, h/dx = 2.5
+        expected = 0.1537 if name == "cavity" else 0.25  # the cavity: Wendland, h/dx = 2.5
         assert scene["time"]["conduction"] == expected, name
-        assert scene["time"]["viscous"] == 0.125, name      # unchanged everywhere
+        assert scene["time"]["viscous"] == 0.125, name  # unchanged everywhere
         assert scene["time"]["conduction"] < stability_limit(scene, "conduction"), name
     # a value given in the scene is kept, and check warns about it
     assert load_scene("cavity", ["time.conduction=0.25"])["time"]["conduction"] == 0.25

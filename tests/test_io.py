@@ -199,8 +199,9 @@ def test_xdmf_references_existing_datasets(tmp_path):
             assert points_file == "snapshots.xdmf.h5" and xy.get("Dimensions") == f"{n} 2"
             with h5py.File(tmp_path / points_file, "r") as points:
                 assert points[points_dataset].is_virtual
-                np.testing.assert_array_equal(points[points_dataset][()],
-                                              np.c_[f[f"{grid.get('Name')}/x"][()], f[f"{grid.get('Name')}/y"][()]])
+                np.testing.assert_array_equal(
+                    points[points_dataset][()], np.c_[f[f"{grid.get('Name')}/x"][()], f[f"{grid.get('Name')}/y"][()]]
+                )
             names = {a.get("Name") for a in grid.findall("Attribute")}
             assert names == set(f[grid.get("Name")]) - {"x", "y"}
             for item in grid.findall("Attribute/DataItem"):
@@ -215,10 +216,28 @@ def test_diagnostics_csv_round_trip(tmp_path):
     path = tmp_path / "diagnostics.csv"
     csv = DiagnosticsCSV(path)
     rows = [
-        dict(time=0.0, step=0, dt=1e-4, kinetic_energy=0.0, internal_energy=1.5e9,
-             total_mass=500.0, max_speed=0.0, T_min=20.0, T_max=80.0),
-        dict(time=0.1, step=1000, dt=1.2e-4, kinetic_energy=1.0 / 3.0, internal_energy=1.5e9 + 1,
-             total_mass=500.0, max_speed=0.02, T_min=20.5, T_max=79.5),
+        dict(
+            time=0.0,
+            step=0,
+            dt=1e-4,
+            kinetic_energy=0.0,
+            internal_energy=1.5e9,
+            total_mass=500.0,
+            max_speed=0.0,
+            T_min=20.0,
+            T_max=80.0,
+        ),
+        dict(
+            time=0.1,
+            step=1000,
+            dt=1.2e-4,
+            kinetic_energy=1.0 / 3.0,
+            internal_energy=1.5e9 + 1,
+            total_mass=500.0,
+            max_speed=0.02,
+            T_min=20.5,
+            T_max=79.5,
+        ),
     ]
     for row in rows:
         csv.write_row(row)

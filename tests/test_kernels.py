@@ -3,6 +3,7 @@
 Neither error would show in the Laplacians, which are divided by their lattice value computed with
 the same F, nor in the density, whose particle mass is calibrated by the lattice sum of the same W:
 only the pressure gradient would be wrong, by a few per cent."""
+
 import math
 
 import numpy as np

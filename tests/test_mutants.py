@@ -2,6 +2,7 @@
 
 A refactor that moves or rewrites a mutated line must update the mutant's anchor, or the mutant
 would silently test nothing."""
+
 import subprocess
 import sys
 from pathlib import Path
@@ -18,7 +19,8 @@ SPEC = mutants.load()
 @pytest.mark.parametrize("mutant", SPEC["mutant"], ids=lambda m: m["name"])
 def test_anchor_is_found_exactly_once(mutant):
     assert mutants.anchor_count(ROOT, mutant) == 1, (
-        f"{mutant['file']}: anchor {mutant['anchor']!r} is not found exactly once: update tools/mutants.toml")
+        f"{mutant['file']}: anchor {mutant['anchor']!r} is not found exactly once: update tools/mutants.toml"
+    )
     assert mutant["replacement"] != mutant["anchor"]
 
 
@@ -39,8 +41,13 @@ def test_run_mutants_kills_a_mutant_in_a_scratch_copy():
     """`./run mutants`, on one mutant and its quick test: the scratch tree passes unmutated, fails
     mutated, and the working tree is left as it was."""
     source = (ROOT / "psph/sph/kernels.py").read_bytes()
-    proc = subprocess.run([str(ROOT / "run"), "mutants", "--only", "Wendland C2 gradient", "--tests",
-                           "tests/test_kernels.py"], cwd=ROOT, capture_output=True, text=True, timeout=1200)
+    proc = subprocess.run(
+        [str(ROOT / "run"), "mutants", "--only", "Wendland C2 gradient", "--tests", "tests/test_kernels.py"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=1200,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "| Wendland C2 gradient 10 % weak | `psph/sph/kernels.py` | killed |" in proc.stdout
     assert "1 of 1 mutants killed" in proc.stdout

@@ -2,6 +2,7 @@
 pvpython (Debian's `paraview` + `python3-paraview`, `./run setup --paraview`) runs
 tests/paraview_probe.py in a subprocess with a timeout, so a reader that crashes fails the test.
 Skipped only where pvpython is absent and CI is not "true"."""
+
 import json
 import os
 import shutil
@@ -22,8 +23,11 @@ PVPYTHON = shutil.which("pvpython")
 
 if PVPYTHON is None:
     if os.environ.get("CI") == "true":
-        pytest.fail("pvpython not found: CI must have ParaView (./run test installs it under CI=true; "
-                    "by hand: ./run setup --paraview)", pytrace=False)
+        pytest.fail(
+            "pvpython not found: CI must have ParaView (./run test installs it under CI=true; "
+            "by hand: ./run setup --paraview)",
+            pytrace=False,
+        )
     pytestmark = pytest.mark.skip(reason="pvpython not found (./run setup --paraview installs it)")
 
 
@@ -31,8 +35,14 @@ if PVPYTHON is None:
 def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("paraview") / "demo"
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
-    proc = subprocess.run([sys.executable, "-m", "psph", "demo", "--end-time", "0.2", "--out", str(out)],
-                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-m", "psph", "demo", "--end-time", "0.2", "--out", str(out)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr
     return out
 
@@ -40,19 +50,23 @@ def run_dir(tmp_path_factory):
 def pvpython_environment():
     """pvpython brings its own Python and NumPy: nothing of the test's virtual environment."""
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
-    env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep)
-                                  if not p.startswith(sys.prefix))
+    env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep) if not p.startswith(sys.prefix))
     return env
 
 
 @pytest.mark.parametrize("reader", READERS)
 def test_every_paraview_reader_opens_the_run(run_dir, reader, tmp_path):
-    proc = subprocess.run([PVPYTHON, "--force-offscreen-rendering", str(PROBE), reader,
-                           str(run_dir / "snapshots.xdmf")], cwd=tmp_path, env=pvpython_environment(),
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [PVPYTHON, "--force-offscreen-rendering", str(PROBE), reader, str(run_dir / "snapshots.xdmf")],
+        cwd=tmp_path,
+        env=pvpython_environment(),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     lines = [line for line in proc.stdout.splitlines() if line.startswith("PROBE ")]
     assert proc.returncode == 0 and lines, f"{reader} failed (exit {proc.returncode}):\n{proc.stderr[-3000:]}"
-    seen = json.loads(lines[-1][len("PROBE "):])
+    seen = json.loads(lines[-1][len("PROBE ") :])
 
     complete = [s for s in list_steps(run_dir / "snapshots.h5") if s[3]]
     assert len(complete) >= 2

@@ -1,5 +1,6 @@
 """`python -m psph plan`: the error fit, Richardson extrapolation, unreachable targets, and the command
 lines of the README's plan section (run with smaller arguments, as tests/test_study.py runs the study's)."""
+
 import json
 import math
 import re
@@ -16,7 +17,7 @@ from psph.studies import references as refs
 from test_study import PLATE_TOML
 
 ROOT = Path(__file__).resolve().parents[1]
-SOLID_LY = 0.10204615384615384           # solid-conduction's height: 22 of its own spacings
+SOLID_LY = 0.10204615384615384  # solid-conduction's height: 22 of its own spacings
 
 
 def solid_dx(*rows):
@@ -29,7 +30,7 @@ def test_fit_recovers_a_known_order():
     fit = plan.fit_power_law(dx, 3.0 * dx**1.7)
     assert fit.p == pytest.approx(1.7, abs=1e-12) and fit.C == pytest.approx(3.0, rel=1e-10)
     assert fit.se_p < 1e-10
-    two = plan.fit_power_law(dx[:2], 3.0 * dx[:2] ** 1.7)      # two runs: exact, no uncertainty
+    two = plan.fit_power_law(dx[:2], 3.0 * dx[:2] ** 1.7)  # two runs: exact, no uncertainty
     assert two.p == pytest.approx(1.7) and math.isnan(two.se_p) and two.upper(0.001) == two.error(0.001)
 
 
@@ -57,12 +58,12 @@ def test_the_planned_spacing_is_the_coarsest_whose_band_meets_the_target():
     fit = plan.fit_power_law(dx, 2.0 * dx**2 * np.array([1.02, 0.97, 1.01]))
     n = plan.cells_for(fit, 1e-4, 1.0, 10)
     assert fit.upper(1.0 / n) <= 1e-4 < fit.upper(1.0 / (n - 1))
-    assert fit.error(1.0 / n) < fit.upper(1.0 / n)             # the band adds a margin
-    assert plan.cells_for(fit, 1.0, 1.0, 10) == 10             # met by the coarsest ladder setting already
+    assert fit.error(1.0 / n) < fit.upper(1.0 / n)  # the band adds a margin
+    assert plan.cells_for(fit, 1.0, 1.0, 10) == 10  # met by the coarsest ladder setting already
 
 
 def test_richardson_recovers_order_and_limit():
-    dx = [0.1, 0.07, 0.05]                                     # not a constant ratio
+    dx = [0.1, 0.07, 0.05]  # not a constant ratio
     f = [2.5 + 0.7 * d**1.5 for d in dx]
     f_star, C, p = plan.richardson(dx, f)
     assert p == pytest.approx(1.5, abs=1e-9) and f_star == pytest.approx(2.5, abs=1e-12) and C == pytest.approx(0.7)
@@ -85,8 +86,10 @@ def test_targets_and_budgets_parse():
 
 
 def test_cost_rate_is_that_of_the_largest_ladder_run():
-    rows = [dict(steps=s, particles=n, wall_s=s * (2e-4 + 3e-7 * n), cpu_s=1e-7 * s * n, status=st)
-            for s, n, st in ((400, 1000, "ok"), (1600, 8000, "ok"), (900, 3000, "ok"), (9000, 9000, "blow-up"))]
+    rows = [
+        dict(steps=s, particles=n, wall_s=s * (2e-4 + 3e-7 * n), cpu_s=1e-7 * s * n, status=st)
+        for s, n, st in ((400, 1000, "ok"), (1600, 8000, "ok"), (900, 3000, "ok"), (9000, 9000, "blow-up"))
+    ]
     assert plan.particle_step_rate(rows) == pytest.approx(2e-4 / 8000 + 3e-7)
     assert plan.particle_step_rate(rows, "cpu_s") == pytest.approx(1e-7)
 
@@ -100,13 +103,24 @@ def run_plan(capsys, *args):
 
 def test_plan_solid_conduction_predicts_and_verifies(tmp_path, capsys):
     out = tmp_path / "p"
-    rc, text, err = run_plan(capsys, "solid-conduction", "--dx", solid_dx(33, 38, 44), "--measure", "centre-line",
-                             "--target", "0.022%", "--verify", "--out", out)
+    rc, text, err = run_plan(
+        capsys,
+        "solid-conduction",
+        "--dx",
+        solid_dx(33, 38, 44),
+        "--measure",
+        "centre-line",
+        "--target",
+        "0.022%",
+        "--verify",
+        "--out",
+        out,
+    )
     assert rc == 0, err
     result = json.loads((out / "plan.json").read_text())
     (group,) = result["groups"]
     assert group["method"] == "least squares" and 0.7 < group["order"] < 1.6 and group["order_se"] > 0
-    assert group["target"] == pytest.approx(0.00022 * 40.0)     # percent of the 40 C step
+    assert group["target"] == pytest.approx(0.00022 * 40.0)  # percent of the 40 C step
     chosen = result["plan"]
     assert chosen["cells"] > 44 and chosen["error_upper"] <= chosen["target"]
     bill = chosen["bill"]
@@ -124,8 +138,18 @@ def test_plan_solid_conduction_predicts_and_verifies(tmp_path, capsys):
     assert verified["steps"] == pytest.approx(bill["steps"], rel=0.02)
     assert "verify:" in text and "measured / predicted" in text
     # the ladder is reusable: the same plan from its study.csv without running it again
-    rc, again, err = run_plan(capsys, "solid-conduction", "--from-study", out / "study.csv", "--measure",
-                              "centre-line", "--target", "0.022%", "--out", tmp_path / "q")
+    rc, again, err = run_plan(
+        capsys,
+        "solid-conduction",
+        "--from-study",
+        out / "study.csv",
+        "--measure",
+        "centre-line",
+        "--target",
+        "0.022%",
+        "--out",
+        tmp_path / "q",
+    )
     assert rc == 0, err
     assert json.loads((tmp_path / "q" / "plan.json").read_text())["plan"]["cells"] == chosen["cells"]
 
@@ -138,9 +162,20 @@ def test_unreachable_targets_get_one_clear_answer(tmp_path, capsys):
     assert len(answers) == 1 and answers[0].startswith("plan: the target is out of reach on this ladder"), text
     assert json.loads((tmp_path / "p" / "plan.json").read_text())["plan"] is None
     # within the budget: reachable, but not in 1 s; the answer names what the budget buys
-    rc, text, err = run_plan(capsys, "solid-conduction", "--from-study", tmp_path / "p" / "study.csv",
-                             "--measure", "centre-line", "--target", "0.002", "--budget", "1s",
-                             "--out", tmp_path / "q")
+    rc, text, err = run_plan(
+        capsys,
+        "solid-conduction",
+        "--from-study",
+        tmp_path / "p" / "study.csv",
+        "--measure",
+        "centre-line",
+        "--target",
+        "0.002",
+        "--budget",
+        "1s",
+        "--out",
+        tmp_path / "q",
+    )
     assert rc == 0, err
     answers = [line for line in text.splitlines() if line.startswith("plan:")]
     assert len(answers) == 1 and "out of reach within the budget 1 s" in answers[0], text
@@ -153,9 +188,20 @@ def test_plan_richardson_extrapolates_a_scalar_to_the_exact_value(tmp_path, caps
     f*), at an order between 1 and 3."""
     scene = tmp_path / "plate.toml"
     scene.write_text(PLATE_TOML)
-    rc, text, err = run_plan(capsys, scene, "--measure", "T-max",
-                             "--dx", "0.01,0.008333333333333333,0.007142857142857143",
-                             "--end-time", "10", "--target", "0.1", "--out", tmp_path / "p")
+    rc, text, err = run_plan(
+        capsys,
+        scene,
+        "--measure",
+        "T-max",
+        "--dx",
+        "0.01,0.008333333333333333,0.007142857142857143",
+        "--end-time",
+        "10",
+        "--target",
+        "0.1",
+        "--out",
+        tmp_path / "p",
+    )
     assert rc == 0, err
     (group,) = json.loads((tmp_path / "p" / "plan.json").read_text())["groups"]
     exact = float(refs.plate_series(np.array([0.05]), np.array([0.05]), 10.0, 0.1, 0.1, 80.0, 40.0, 52 / 460e3)[0])
@@ -167,8 +213,10 @@ def test_plan_richardson_extrapolates_a_scalar_to_the_exact_value(tmp_path, caps
 def test_plan_bad_options(capsys):
     assert run_plan(capsys, "solid-conduction", "--target", "abc")[0] == 2
     rc, _, err = run_plan(capsys, "solid-conduction", "--target", "1%", "--measure", "nusselt")
-    assert rc == 2 and err.strip() == ("psph: error: --measure: 'nusselt' is not measured for this scene; choose "
-                                       "from max, l2, centre-line, T-max, T-mean, speed-max")
+    assert rc == 2 and err.strip() == (
+        "psph: error: --measure: 'nusselt' is not measured for this scene; choose "
+        "from max, l2, centre-line, T-max, T-mean, speed-max"
+    )
     rc, _, err = run_plan(capsys, "solid-conduction", "--target", "1%", "--from-study", "/nonexistent/study.csv")
     assert rc == 2 and "--from-study: no such file" in err
 
@@ -178,8 +226,7 @@ def test_plan_bad_options(capsys):
 SMALLER = {
     "solid-conduction": {"--dx": solid_dx(22, 28, 33), "--target": ("0.02", "0.015")},
     "poiseuille": {"--dx": "1e-4,8.333333333333333e-05,7.142857142857143e-05", "--target": ("1.5%", "1.2%")},
-    "cavity": {"--dx": "0.1,0.08333333333333333,0.07142857142857142", "--end-time": "0.01",
-               "--target": ("60%", "55%")},
+    "cavity": {"--dx": "0.1,0.08333333333333333,0.07142857142857142", "--end-time": "0.01", "--target": ("60%", "55%")},
 }
 
 

@@ -5,6 +5,7 @@ mpiexec next to the interpreter). The script makes one stage raise on one rank o
 runs the demo through psph.cli.main, whose crash path must call comm.abort: without it the
 other rank would wait forever inside a halo exchange or a reduction.
 """
+
 import os
 import signal
 import subprocess
@@ -16,7 +17,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-DEADLINE = 30.0   # seconds; a hang is the failure this test exists to catch
+DEADLINE = 30.0  # seconds; a hang is the failure this test exists to catch
 
 SCRIPT = textwrap.dedent("""
     import sys
@@ -45,27 +46,35 @@ def mpiexec():
 
 
 def run_job(args, tmp_path):
-    env = dict(os.environ, OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1",
-               PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = dict(
+        os.environ,
+        OMP_NUM_THREADS="1",
+        NUMBA_NUM_THREADS="1",
+        PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+    )
     cmd = [mpiexec(), "-n", "2", sys.executable, "-c", SCRIPT, *map(str, args), str(tmp_path / "out")]
     t0 = time.monotonic()
-    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
+    proc = subprocess.Popen(
+        cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
     try:
         out, err = proc.communicate(timeout=DEADLINE)
     except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)   # the job we started: mpiexec and its ranks
+        os.killpg(proc.pid, signal.SIGKILL)  # the job we started: mpiexec and its ranks
         out, err = proc.communicate()
-        pytest.fail(f"the 2-rank job still ran after {DEADLINE:.0f} s (a rank is left waiting)\n"
-                    f"stderr:\n{err[-3000:]}")
+        pytest.fail(f"the 2-rank job still ran after {DEADLINE:.0f} s (a rank is left waiting)\nstderr:\n{err[-3000:]}")
     return proc.returncode, time.monotonic() - t0, out, err
 
 
-@pytest.mark.parametrize("rank, stage, after", [
-    (1, "Rates", 5),        # mid-run, on the rank that does no I/O
-    (0, "Rates", 5),        # mid-run, on the rank that writes snapshots and the run log
-    (1, "Density", 0),      # in the setup stages, inside Simulation()
-], ids=["rank1-mid-run", "rank0-mid-run", "rank1-setup"])
+@pytest.mark.parametrize(
+    "rank, stage, after",
+    [
+        (1, "Rates", 5),  # mid-run, on the rank that does no I/O
+        (0, "Rates", 5),  # mid-run, on the rank that writes snapshots and the run log
+        (1, "Density", 0),  # in the setup stages, inside Simulation()
+    ],
+    ids=["rank1-mid-run", "rank0-mid-run", "rank1-setup"],
+)
 def test_failing_rank_ends_the_job(rank, stage, after, tmp_path):
     code, seconds, out, err = run_job((rank, stage, after), tmp_path)
     assert code == 1, f"exit {code}; stderr:\n{err[-3000:]}"

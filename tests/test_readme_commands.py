@@ -7,6 +7,7 @@ coarser lattice: the same command line and code path at CI size), or by the test
 COVERED_ELSEWHERE, which reads the README's lines itself. Synopses with placeholders (CASE,
 OUT, [--np N], ...) and bare mentions of a program are not commands.
 """
+
 import os
 import re
 import shlex
@@ -26,8 +27,16 @@ PROGRAMS = ("./run", "python -m psph", "mpirun", "mpiexec")
 SYNOPSIS = re.compile(r"(?<![\w.=/-])[A-Z][A-Z0-9_]*(?![\w.=/-])|\[--|…|\.\.\.|\\\|")
 
 # Named programs without arguments: mentions in prose, not commands.
-MENTIONS = {"mpirun", "mpiexec", "psph plot", "python -m psph", "python -m psph study", "python -m psph measure",
-            "python -m psph plan", "python -m psph bench"}
+MENTIONS = {
+    "mpirun",
+    "mpiexec",
+    "psph plot",
+    "python -m psph",
+    "python -m psph study",
+    "python -m psph measure",
+    "python -m psph plan",
+    "python -m psph bench",
+}
 
 # Commands (by their start) that another test runs from the README's own lines.
 COVERED_ELSEWHERE = {
@@ -109,8 +118,15 @@ def ci_sized(cmd, tmp):
             argv = _set_option(argv, "--end-time", "0.02" if "cavity" in argv else "0.05")
             return _set_option(argv, "--out", str(tmp / "study")), "first two resolutions, short end time"
         if sub in ("sweep", "compare-eos"):
-            argv += ["--end-time", "0.5", "--set", "initial.settle_time=0", "--set", "particles.dx=0.05",
-                     "--no-progress"]
+            argv += [
+                "--end-time",
+                "0.5",
+                "--set",
+                "initial.settle_time=0",
+                "--set",
+                "particles.dx=0.05",
+                "--no-progress",
+            ]
             return _set_option(argv, "--out", str(tmp / sub)), "coarse lattice, 0.5 s"
         if sub == "bench":
             return _small_bench(argv), "small sizes, few steps"
@@ -170,10 +186,11 @@ def test_readme_command_runs(cmd, tmp_path):
     argv, how = ci_sized(cmd, tmp_path)
     env = dict(os.environ, PSPH_SETUP_LOCKED="")
     env.pop("PSPH_SETUP_LOCKED")
-    proc = subprocess.run(argv, cwd=cwd, capture_output=True, text=True, timeout=900, stdin=subprocess.DEVNULL,
-                          env=env)
-    assert proc.returncode == 0, (f"README command `{cmd}` ({how}: {' '.join(argv)}) exited "
-                                  f"{proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+    proc = subprocess.run(argv, cwd=cwd, capture_output=True, text=True, timeout=900, stdin=subprocess.DEVNULL, env=env)
+    assert proc.returncode == 0, (
+        f"README command `{cmd}` ({how}: {' '.join(argv)}) exited "
+        f"{proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+    )
     assert "Traceback" not in proc.stderr, proc.stderr[-3000:]
     if cmd == "./run lock":
         lock = (cwd / "requirements.lock").read_text()

@@ -4,6 +4,7 @@ A run stopped after K outputs and restarted must reach the uninterrupted run's f
 bit for bit, on the same or another number of ranks; interrupted or damaged files must be
 skipped or reported, never crash a restart.
 """
+
 import os
 import shutil
 import subprocess
@@ -130,12 +131,16 @@ def test_restart_on_two_ranks_reaches_the_same_state(box):
         assert int(f.attrs["ranks"]) == 2
 
 
-@pytest.mark.parametrize("options", [["particles.density=continuity", "stabilisers.delta_sph=0.1"],
-                                     ["stabilisers.shifting=0.5"]], ids=["continuity+delta", "shifting"])
+@pytest.mark.parametrize(
+    "options",
+    [["particles.density=continuity", "stabilisers.delta_sph=0.1"], ["stabilisers.shifting=0.5"]],
+    ids=["continuity+delta", "shifting"],
+)
 @pytest.mark.slow
 def test_restart_with_stabilisers_is_bitwise(box, tmp_path, options):
     """n evolved by the continuity equation (and its rate), shifted positions: all restored."""
     from psph.errors import SceneError
+
     _, scene = box
     try:
         load_scene(str(scene), options)
@@ -171,8 +176,13 @@ def test_restart_of_a_conduction_only_run(tmp_path):
 def test_restart_of_a_periodic_flow_crossing_the_seam(tmp_path):
     """The restored particles are wrapped and their images rebuilt exactly as in the running flow."""
     scene = "poiseuille"
-    fast = ["particles.dx=1e-4", "eos.c0=2.5e-2", "physics.gravity=[2e-3, 0.0]", "time.end=3.0",
-            "time.output_interval=1.0"]
+    fast = [
+        "particles.dx=1e-4",
+        "eos.c0=2.5e-2",
+        "physics.gravity=[2e-3, 0.0]",
+        "time.end=3.0",
+        "time.output_interval=1.0",
+    ]
     full, part = tmp_path / "full", tmp_path / "part"
     run(scene, full, fast)
     run(scene, part, fast + ["time.end=2.0"])
@@ -184,7 +194,7 @@ def test_an_interrupted_step_is_skipped_by_reading_and_by_restart(box):
     base, scene = box
     out = stopped_copy(box, "interrupted")
     h5 = out / "snapshots.h5"
-    with h5py.File(h5, "a") as f:      # Step#2 as a write cut short leaves it: no `complete`
+    with h5py.File(h5, "a") as f:  # Step#2 as a write cut short leaves it: no `complete`
         del f["Step#2"].attrs["complete"]
     _, attrs = read_snapshot(h5)
     assert attrs["index"] == 1
@@ -225,6 +235,7 @@ def test_restart_with_a_different_scene_is_refused(box):
 # ---------------------------------------------------------------- crash-safe writes
 # (killing the writer at random moments: tests/test_faults.py)
 
+
 def test_what_a_killed_write_leaves_is_ignored_by_reading_and_by_restart(box):
     """A write killed part-way leaves only temporary files; the index still names complete steps."""
     base, scene = box
@@ -247,6 +258,7 @@ def test_a_moved_run_directory_restarts(box, tmp_path):
 
 
 # ---------------------------------------------------------------- XDMF index
+
 
 def test_every_run_writes_an_xdmf_index_of_its_snapshots(box):
     base, _ = box

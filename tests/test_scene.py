@@ -1,4 +1,5 @@
 """Scene schema, validation errors, --set overrides, TOML round trip, built-in scenes."""
+
 import math
 import copy
 import tomllib
@@ -46,6 +47,7 @@ def error(raw) -> SceneError:
 
 # ------------------------------------------------------------------ errors
 
+
 def test_scene_error_str_and_attrs():
     e = SceneError("eos.gamma", "bad")
     assert (e.path, e.message, str(e)) == ("eos.gamma", "bad", "eos.gamma: bad")
@@ -53,15 +55,25 @@ def test_scene_error_str_and_attrs():
     assert isinstance(e, PsphError)
 
 
-@pytest.mark.parametrize("raw, path, text", [
-    (with_eos({"law": "tait", "c0": 1, "gama": 4}), "eos.gama", "did you mean eos.gamma?"),
-    (scene(materal={"kappa": 1}), "materal", "did you mean material?"),
-    (scene(particles={"ddx": 0.1}), "particles.ddx", "did you mean particles.dx?"),
-    (scene(walls={"left": {"type": "fixed", "T": 1, "kapa": 2}}), "walls.left.kapa", "did you mean walls.left.kappa?"),
-    (scene(initial={"regions": [{"shape": "circle", "center": [0, 0], "radius": 1, "T": 1, "radus": 2}]}),
-     "initial.regions[0].radus", "did you mean initial.regions[0].radius?"),
-    (scene(bodies=[{"center": [0, 0], "radius": 1, "T": 1, "TT": 1}]), "bodies[0].TT", "unknown key"),
-])
+@pytest.mark.parametrize(
+    "raw, path, text",
+    [
+        (with_eos({"law": "tait", "c0": 1, "gama": 4}), "eos.gama", "did you mean eos.gamma?"),
+        (scene(materal={"kappa": 1}), "materal", "did you mean material?"),
+        (scene(particles={"ddx": 0.1}), "particles.ddx", "did you mean particles.dx?"),
+        (
+            scene(walls={"left": {"type": "fixed", "T": 1, "kapa": 2}}),
+            "walls.left.kapa",
+            "did you mean walls.left.kappa?",
+        ),
+        (
+            scene(initial={"regions": [{"shape": "circle", "center": [0, 0], "radius": 1, "T": 1, "radus": 2}]}),
+            "initial.regions[0].radus",
+            "did you mean initial.regions[0].radius?",
+        ),
+        (scene(bodies=[{"center": [0, 0], "radius": 1, "T": 1, "TT": 1}]), "bodies[0].TT", "unknown key"),
+    ],
+)
 def test_unknown_key_did_you_mean(raw, path, text):
     e = error(raw)
     assert e.path == path and text in str(e) and str(e).startswith(path + ": ")
@@ -73,62 +85,74 @@ def test_unknown_key_without_close_match_lists_keys_and_home():
     assert "valid keys are end, output_interval" in e.message and "[physics]" in e.message
 
 
-@pytest.mark.parametrize("raw, path, text", [
-    (scene(particles={"dx": "abc"}), "particles.dx", "expected a number, got 'abc'"),
-    (scene(time={"end": True}), "time.end", "expected a number, got true"),
-    (scene(particles={"dx": {"a": 1}}), "particles.dx", "expected a number, got a table"),
-    (scene(domain={"size": [1, "x"]}), "domain.size", "expected an array of 2 numbers"),
-    (scene(domain={"size": [1, 1, 1]}), "domain.size", "expected an array of 2 numbers"),
-    (scene(walls={"layers": 2.5}), "walls.layers", "expected an integer, got 2.5"),
-    (scene(physics={"motion": "yes"}), "physics.motion", "expected true or false, got 'yes'"),
-    (scene(walls=3), "walls", "expected a table, got 3"),
-    (scene(walls={"left": "fixed"}), "walls.left", "expected a table, got 'fixed'"),
-    (scene(initial={"regions": {"shape": "box"}}), "initial.regions", "expected an array of tables"),
-    (scene(name=5), "name", "expected a string, got 5"),
-    (scene(particles={"dx": float("nan")}), "particles.dx", "must be a finite number"),
-])
+@pytest.mark.parametrize(
+    "raw, path, text",
+    [
+        (scene(particles={"dx": "abc"}), "particles.dx", "expected a number, got 'abc'"),
+        (scene(time={"end": True}), "time.end", "expected a number, got true"),
+        (scene(particles={"dx": {"a": 1}}), "particles.dx", "expected a number, got a table"),
+        (scene(domain={"size": [1, "x"]}), "domain.size", "expected an array of 2 numbers"),
+        (scene(domain={"size": [1, 1, 1]}), "domain.size", "expected an array of 2 numbers"),
+        (scene(walls={"layers": 2.5}), "walls.layers", "expected an integer, got 2.5"),
+        (scene(physics={"motion": "yes"}), "physics.motion", "expected true or false, got 'yes'"),
+        (scene(walls=3), "walls", "expected a table, got 3"),
+        (scene(walls={"left": "fixed"}), "walls.left", "expected a table, got 'fixed'"),
+        (scene(initial={"regions": {"shape": "box"}}), "initial.regions", "expected an array of tables"),
+        (scene(name=5), "name", "expected a string, got 5"),
+        (scene(particles={"dx": float("nan")}), "particles.dx", "must be a finite number"),
+    ],
+)
 def test_wrong_type(raw, path, text):
     e = error(raw)
     assert e.path == path and text in e.message
 
 
-@pytest.mark.parametrize("raw, path, text", [
-    (scene(material={"kappa": -1}), "material.kappa", "must be >= 0 (got -1.0)"),
-    (scene(material={"rho0": 0}), "material.rho0", "must be > 0 (got 0.0)"),
-    (scene(particles={"dx": -0.1}), "particles.dx", "must be > 0"),
-    (scene(particles={"h_over_dx": 3}), "particles.h_over_dx", "must be <= 2.5 (got 3.0)"),
-    (scene(particles={"h_over_dx": 0.5}), "particles.h_over_dx", "must be >= 1"),
-    (scene(domain={"size": [1, -1]}), "domain.size", "both components must be > 0"),
-    (scene(time={"end": 0}), "time.end", "must be > 0"),
-    (scene(time={"dt": -1}), "time.dt", "must be >= 0 (got -1.0)"),
-    (scene(time={"output_interval": 0}), "time.output_interval", "must be > 0"),
-    (scene(time={"max_steps": -1}), "time.max_steps", "must be >= 0"),
-    (scene(initial={"T": -300}), "initial.T", "must be >= -273.15"),
-    (scene(checks={"density_band": [0, 2]}), "checks.density_band", "must be > 0"),
-    (scene(name=""), "name", "must not be empty"),
-])
+@pytest.mark.parametrize(
+    "raw, path, text",
+    [
+        (scene(material={"kappa": -1}), "material.kappa", "must be >= 0 (got -1.0)"),
+        (scene(material={"rho0": 0}), "material.rho0", "must be > 0 (got 0.0)"),
+        (scene(particles={"dx": -0.1}), "particles.dx", "must be > 0"),
+        (scene(particles={"h_over_dx": 3}), "particles.h_over_dx", "must be <= 2.5 (got 3.0)"),
+        (scene(particles={"h_over_dx": 0.5}), "particles.h_over_dx", "must be >= 1"),
+        (scene(domain={"size": [1, -1]}), "domain.size", "both components must be > 0"),
+        (scene(time={"end": 0}), "time.end", "must be > 0"),
+        (scene(time={"dt": -1}), "time.dt", "must be >= 0 (got -1.0)"),
+        (scene(time={"output_interval": 0}), "time.output_interval", "must be > 0"),
+        (scene(time={"max_steps": -1}), "time.max_steps", "must be >= 0"),
+        (scene(initial={"T": -300}), "initial.T", "must be >= -273.15"),
+        (scene(checks={"density_band": [0, 2]}), "checks.density_band", "must be > 0"),
+        (scene(name=""), "name", "must not be empty"),
+    ],
+)
 def test_unphysical(raw, path, text):
     e = error(raw)
     assert e.path == path and text in e.message
 
 
-@pytest.mark.parametrize("raw, path, text", [
-    (scene(particles={"kernel": "cubik"}), "particles.kernel", "must be one of 'cubic', 'wendland' (got 'cubik')"),
-    (scene(eos={"law": "foo"}), "eos.law", "must be one of 'morris', 'tait', 'energy'"),
-    (scene(walls={"top": {"type": "hot"}}), "walls.top.type", "must be one of 'adiabatic', 'fixed', 'open'"),
-    (scene(initial={"regions": [{"shape": "star", "T": 1}]}), "initial.regions[0].shape", "must be one of"),
-])
+@pytest.mark.parametrize(
+    "raw, path, text",
+    [
+        (scene(particles={"kernel": "cubik"}), "particles.kernel", "must be one of 'cubic', 'wendland' (got 'cubik')"),
+        (scene(eos={"law": "foo"}), "eos.law", "must be one of 'morris', 'tait', 'energy'"),
+        (scene(walls={"top": {"type": "hot"}}), "walls.top.type", "must be one of 'adiabatic', 'fixed', 'open'"),
+        (scene(initial={"regions": [{"shape": "star", "T": 1}]}), "initial.regions[0].shape", "must be one of"),
+    ],
+)
 def test_choices(raw, path, text):
     e = error(raw)
     assert e.path == path and text in e.message
 
 
-@pytest.mark.parametrize("raw, path", [
-    (scene(name=None), "name"),
-    (scene(domain=None), "domain.size"),
-    (scene(eos=None), "eos.law"),
-    (scene(time=None), "time.end"),
-])
+@pytest.mark.parametrize(
+    "raw, path",
+    [
+        (scene(name=None), "name"),
+        (scene(domain=None), "domain.size"),
+        (scene(eos=None), "eos.law"),
+        (scene(time=None), "time.end"),
+    ],
+)
 def test_required(raw, path):
     e = error(raw)
     assert e.path == path and "required" in e.message
@@ -136,22 +160,29 @@ def test_required(raw, path):
 
 def test_dx_larger_than_domain():
     e = error(scene(domain={"size": [1, 1]}, particles={"dx": 0.5}))
-    assert str(e) == ("particles.dx: 0.5 m is larger than the domain allows "
-                      "(at most min(domain.size)/4 = 0.25 m); use a smaller dx")
+    assert str(e) == (
+        "particles.dx: 0.5 m is larger than the domain allows (at most min(domain.size)/4 = 0.25 m); use a smaller dx"
+    )
     validate(scene(particles={"dx": 0.25}))  # exactly the limit is fine
 
 
-@pytest.mark.parametrize("eos, path, text", [
-    ({"law": "morris", "c0": 1, "c0_sq": 1}, "eos.c0_sq",
-     "used only by law 'energy'; remove it or set eos.law = 'energy'"),
-    ({"law": "energy", "c0_sq": 1, "gamma": 4, "c0": 1}, "eos.c0", "used only by laws 'morris', 'tait'"),
-    ({"law": "morris", "c0": 1, "gamma": 7}, "eos.gamma", "used only by laws 'tait', 'energy'"),
-    ({"law": "energy", "gamma": 4, "p_background": 1}, "eos.p_background", "used only by laws"),
-    ({"law": "morris"}, "eos.c0", "required for law 'morris'"),
-    ({"law": "tait"}, "eos.c0", "required for law 'tait'"),
-    ({"law": "energy", "c0_sq": 0.05}, "eos.gamma", "required for law 'energy'"),
-    ({"law": "energy", "gamma": 4}, "eos.c0_sq", "required for law 'energy'"),
-])
+@pytest.mark.parametrize(
+    "eos, path, text",
+    [
+        (
+            {"law": "morris", "c0": 1, "c0_sq": 1},
+            "eos.c0_sq",
+            "used only by law 'energy'; remove it or set eos.law = 'energy'",
+        ),
+        ({"law": "energy", "c0_sq": 1, "gamma": 4, "c0": 1}, "eos.c0", "used only by laws 'morris', 'tait'"),
+        ({"law": "morris", "c0": 1, "gamma": 7}, "eos.gamma", "used only by laws 'tait', 'energy'"),
+        ({"law": "energy", "gamma": 4, "p_background": 1}, "eos.p_background", "used only by laws"),
+        ({"law": "morris"}, "eos.c0", "required for law 'morris'"),
+        ({"law": "tait"}, "eos.c0", "required for law 'tait'"),
+        ({"law": "energy", "c0_sq": 0.05}, "eos.gamma", "required for law 'energy'"),
+        ({"law": "energy", "gamma": 4}, "eos.c0_sq", "required for law 'energy'"),
+    ],
+)
 def test_eos_law_keys(eos, path, text):
     e = error(with_eos(eos))
     assert e.path == path and text in e.message
@@ -159,9 +190,16 @@ def test_eos_law_keys(eos, path, text):
 
 def test_eos_defaults_per_law():
     assert validate(with_eos({"law": "tait", "c0": 2}))["eos"] == {
-        "law": "tait", "c0": 2.0, "gamma": 7.0, "p_background": 0.0}
+        "law": "tait",
+        "c0": 2.0,
+        "gamma": 7.0,
+        "p_background": 0.0,
+    }
     assert validate(with_eos({"law": "energy", "c0_sq": 0.05, "gamma": 4}))["eos"] == {
-        "law": "energy", "gamma": 4.0, "c0_sq": 0.05}
+        "law": "energy",
+        "gamma": 4.0,
+        "c0_sq": 0.05,
+    }
 
 
 def test_walls():
@@ -171,8 +209,13 @@ def test_walls():
     assert e.path == "walls.left.T" and "used only by type 'fixed'" in e.message
     e = error(scene(walls={"right": {"type": "open"}}))
     assert e.path == "walls.right.type" and "physics.motion = false" in e.message
-    ok = validate(scene(walls={"right": {"type": "open"}, "left": {"type": "fixed", "T": 80, "kappa": 3}},
-                        physics={"motion": False}, material={"kappa": 7}))
+    ok = validate(
+        scene(
+            walls={"right": {"type": "open"}, "left": {"type": "fixed", "T": 80, "kappa": 3}},
+            physics={"motion": False},
+            material={"kappa": 7},
+        )
+    )
     assert ok["walls"]["right"] == {"type": "open", "kappa": None}
     assert ok["walls"]["left"] == {"type": "fixed", "T": 80.0, "kappa": 3.0}
     assert ok["walls"]["top"] == {"type": "adiabatic", "kappa": None}
@@ -183,21 +226,27 @@ def region_error(region, index=0):
     return error(scene(initial={"regions": regions}))
 
 
-@pytest.mark.parametrize("region, path, text", [
-    ({"shape": "box", "lower": [0, 0], "T": 1}, "upper", "required for shape 'box'"),
-    ({"shape": "box", "lower": [0, 0], "upper": [1, 0], "T": 1}, "upper", "lower = [0.0, 0.0]"),
-    ({"shape": "circle", "center": [0, 0], "T": 1}, "radius", "required for shape 'circle'"),
-    ({"shape": "circle", "center": [0, 0], "radius": 0, "T": 1}, "radius", "must be > 0"),
-    ({"shape": "half-plane", "point": [0, 0], "normal": [0, 0], "T": 1}, "normal", "must be nonzero"),
-    ({"shape": "half-plane", "point": [0, 0], "T": 1}, "normal", "required for shape 'half-plane'"),
-    ({"shape": "sinusoid", "a": 0.6, "b": 0.2, "k": -3.14, "T": 1}, "side", "required for shape 'sinusoid'"),
-    ({"shape": "sinusoid", "a": 0.6, "b": 0.2, "k": 1, "side": "left", "T": 1}, "side", "'below', 'above'"),
-    ({"shape": "box", "lower": [0, 0], "upper": [1, 1], "radius": 1, "T": 1}, "radius",
-     "used only by shape 'circle'; remove it or set initial.regions[2].shape = 'circle'"),
-    ({"shape": "box", "lower": [0, 0], "upper": [1, 1]}, "T", "required"),
-    ({"shape": "box", "lower": [0, 0], "upper": [1, 1], "T": 1, "kappa": -1}, "kappa", "must be >= 0"),
-    ({"shape": "box", "lower": [0, 0], "upper": [1, 1], "T": 1, "rho0": 0}, "rho0", "must be > 0"),
-])
+@pytest.mark.parametrize(
+    "region, path, text",
+    [
+        ({"shape": "box", "lower": [0, 0], "T": 1}, "upper", "required for shape 'box'"),
+        ({"shape": "box", "lower": [0, 0], "upper": [1, 0], "T": 1}, "upper", "lower = [0.0, 0.0]"),
+        ({"shape": "circle", "center": [0, 0], "T": 1}, "radius", "required for shape 'circle'"),
+        ({"shape": "circle", "center": [0, 0], "radius": 0, "T": 1}, "radius", "must be > 0"),
+        ({"shape": "half-plane", "point": [0, 0], "normal": [0, 0], "T": 1}, "normal", "must be nonzero"),
+        ({"shape": "half-plane", "point": [0, 0], "T": 1}, "normal", "required for shape 'half-plane'"),
+        ({"shape": "sinusoid", "a": 0.6, "b": 0.2, "k": -3.14, "T": 1}, "side", "required for shape 'sinusoid'"),
+        ({"shape": "sinusoid", "a": 0.6, "b": 0.2, "k": 1, "side": "left", "T": 1}, "side", "'below', 'above'"),
+        (
+            {"shape": "box", "lower": [0, 0], "upper": [1, 1], "radius": 1, "T": 1},
+            "radius",
+            "used only by shape 'circle'; remove it or set initial.regions[2].shape = 'circle'",
+        ),
+        ({"shape": "box", "lower": [0, 0], "upper": [1, 1]}, "T", "required"),
+        ({"shape": "box", "lower": [0, 0], "upper": [1, 1], "T": 1, "kappa": -1}, "kappa", "must be >= 0"),
+        ({"shape": "box", "lower": [0, 0], "upper": [1, 1], "T": 1, "rho0": 0}, "rho0", "must be > 0"),
+    ],
+)
 def test_region_errors_use_indexed_paths(region, path, text):
     e = region_error(region, index=2)
     assert e.path == f"initial.regions[2].{path}" and text in e.message
@@ -209,8 +258,16 @@ def test_regions_validated_structure():
         {"shape": "sinusoid", "a": 0.6, "b": 0.2, "k": -3.141592653589793, "side": "below", "T": 80},
     ]
     out = validate(scene(initial={"regions": regions}))["initial"]["regions"]
-    assert out[0] == {"shape": "box", "lower": [0.0, 0.0], "upper": [1.0, 0.5], "T": 70.0,
-                      "rho0": None, "mu": None, "cp": None, "kappa": 5.0}
+    assert out[0] == {
+        "shape": "box",
+        "lower": [0.0, 0.0],
+        "upper": [1.0, 0.5],
+        "T": 70.0,
+        "rho0": None,
+        "mu": None,
+        "cp": None,
+        "kappa": 5.0,
+    }
     assert out[1]["phase"] == 0.0 and out[1]["side"] == "below" and "radius" not in out[1]
 
 
@@ -236,6 +293,7 @@ def test_not_a_table():
 
 # ------------------------------------------------------------------ defaults
 
+
 def test_defaults_filled_and_numbers_are_floats():
     s = validate(MINIMAL)
     assert s["description"] == ""
@@ -247,15 +305,42 @@ def test_defaults_filled_and_numbers_are_floats():
     assert s["walls"]["left"] == {"type": "adiabatic", "kappa": None}
     assert s["bodies"] == []
     assert s["eos"] == {"law": "morris", "c0": 1.0, "p_background": 0.0} and type(s["eos"]["c0"]) is float
-    assert s["physics"] == {"motion": True, "conduction": True, "gravity": [0.0, 0.0], "hydrostatic_reference": False,
-                            "boussinesq": {"beta": 0.0, "T0": 60.0, "hydrostatic": False}}
-    assert s["time"] == {"end": 10.0, "output_interval": 1.0, "dt": 0.0, "viscous": 0.125, "cfl": 0.25,
-                         "force": 0.25, "conduction": 0.25, "max_steps": 0}
+    assert s["physics"] == {
+        "motion": True,
+        "conduction": True,
+        "gravity": [0.0, 0.0],
+        "hydrostatic_reference": False,
+        "boussinesq": {"beta": 0.0, "T0": 60.0, "hydrostatic": False},
+    }
+    assert s["time"] == {
+        "end": 10.0,
+        "output_interval": 1.0,
+        "dt": 0.0,
+        "viscous": 0.125,
+        "cfl": 0.25,
+        "force": 0.25,
+        "conduction": 0.25,
+        "max_steps": 0,
+    }
     assert s["checks"] == {"density_band": [0.5, 2.0]}
     assert s["stabilisers"] == {"delta_sph": 0.0, "shifting": 0.0}
-    assert all(v is None for v in s["flow"].values())      # no [flow]: nothing is derived
-    assert list(s) == ["name", "description", "domain", "particles", "material", "initial", "walls",
-                       "bodies", "eos", "physics", "time", "stabilisers", "checks", "flow"]
+    assert all(v is None for v in s["flow"].values())  # no [flow]: nothing is derived
+    assert list(s) == [
+        "name",
+        "description",
+        "domain",
+        "particles",
+        "material",
+        "initial",
+        "walls",
+        "bodies",
+        "eos",
+        "physics",
+        "time",
+        "stabilisers",
+        "checks",
+        "flow",
+    ]
 
 
 def test_validate_does_not_mutate_and_is_idempotent():
@@ -277,10 +362,21 @@ def test_reference_lists_every_key():
 
 # ------------------------------------------------------------------ overrides
 
+
 def test_overrides_parse_toml_values_and_bare_words():
-    raw = apply_overrides(MINIMAL, ["eos.law=energy", "eos.c0_sq=0.05", "eos.gamma=4",
-                                    "physics.gravity=[0, -0.001]", "physics.motion=false",
-                                    "description=two words", "walls.left.type=fixed", "walls.left.T=90"])
+    raw = apply_overrides(
+        MINIMAL,
+        [
+            "eos.law=energy",
+            "eos.c0_sq=0.05",
+            "eos.gamma=4",
+            "physics.gravity=[0, -0.001]",
+            "physics.motion=false",
+            "description=two words",
+            "walls.left.type=fixed",
+            "walls.left.T=90",
+        ],
+    )
     raw["eos"].pop("c0")
     s = validate(raw)
     assert s["eos"] == {"law": "energy", "gamma": 4.0, "c0_sq": 0.05}
@@ -359,11 +455,13 @@ def test_builtin_scene_values():
 def test_round_trip_with_every_table_kind():
     raw = scene(
         description='quote " backslash \\ tab \t newline \n del \x7f é',
-        initial={"regions": [
-            {"shape": "box", "lower": [0, 0], "upper": [0.5, 0.5], "T": 70, "cp": 1000},
-            {"shape": "half-plane", "point": [0.1, 0], "normal": [-1, 0], "T": 80},
-            {"shape": "sinusoid", "a": 0.6, "b": 0.2, "k": -3.141592653589793, "side": "below", "T": 80},
-        ]},
+        initial={
+            "regions": [
+                {"shape": "box", "lower": [0, 0], "upper": [0.5, 0.5], "T": 70, "cp": 1000},
+                {"shape": "half-plane", "point": [0.1, 0], "normal": [-1, 0], "T": 80},
+                {"shape": "sinusoid", "a": 0.6, "b": 0.2, "k": -3.141592653589793, "side": "below", "T": 80},
+            ]
+        },
         bodies=[{"center": [0.3, 0.3], "radius": 0.1, "T": 80.0, "kappa": 1e-7}],
         walls={"left": {"type": "fixed", "T": 80.1}},
         time={"end": 1 / 3},
@@ -396,7 +494,7 @@ def test_layout_built_for_a_selection_equals_the_full_layout_there():
     import numpy as np
     from psph.scene.layout import INITIAL_FIELDS, build_layout
 
-    sc = load_scene("pipe", ["particles.dx=0.05"])     # fluid, walls and a body: every group
+    sc = load_scene("pipe", ["particles.dx=0.05"])  # fluid, walls and a body: every group
     full = build_layout(sc)
     part = build_layout(sc, select=lambda x, y: np.nonzero((x > 0.3) & (x < 0.7))[0])
     rows = np.nonzero((full.initial["x"] > 0.3) & (full.initial["x"] < 0.7))[0]
@@ -406,8 +504,10 @@ def test_layout_built_for_a_selection_equals_the_full_layout_there():
     assert set(part.initial["kind"]) == {0, 1, 2}
     for fact in ("counts", "T_range", "fluid_kappa_max", "mu_max", "fluid_nu_max", "fluid_rho0", "box", "extent"):
         assert getattr(part, fact) == getattr(full, fact), fact
-    assert full.n_total == len(full.initial) and full.T_range == (float(full.initial["T"].min()),
-                                                                   float(full.initial["T"].max()))
+    assert full.n_total == len(full.initial) and full.T_range == (
+        float(full.initial["T"].min()),
+        float(full.initial["T"].max()),
+    )
     P = part.materialise()
     assert np.array_equal(P["m"], P["rho0"] / part.n0) and np.array_equal(P["U"], P["cp"] * P["T"])
     part.release()
@@ -415,15 +515,21 @@ def test_layout_built_for_a_selection_equals_the_full_layout_there():
 
 
 # ------------------------------------------------------------------ periodic x
-@pytest.mark.parametrize("overrides, path, text", [
-    (["walls.right.type=adiabatic"], "walls.right.type", "must be 'periodic' too"),
-    (["walls.left.type=fixed", "walls.left.T=20"], "walls.left.type", "must be 'periodic' too"),
-    (["walls.top.type=periodic"], "walls.top.type", "supported along x only"),
-    (["domain.size=[3e-4, 1e-3]"], "domain.size", "at least 3 kernel supports along x"),
-    (["walls.left.type=periodc"], "walls.left.type", "periodic"),
-    (["bodies=[{shape = \"circle\", center = [1e-4, 5e-4], radius = 2e-4, T = 30.0}]"], "bodies[0].center",
-     "crosses the periodic seam"),
-])
+@pytest.mark.parametrize(
+    "overrides, path, text",
+    [
+        (["walls.right.type=adiabatic"], "walls.right.type", "must be 'periodic' too"),
+        (["walls.left.type=fixed", "walls.left.T=20"], "walls.left.type", "must be 'periodic' too"),
+        (["walls.top.type=periodic"], "walls.top.type", "supported along x only"),
+        (["domain.size=[3e-4, 1e-3]"], "domain.size", "at least 3 kernel supports along x"),
+        (["walls.left.type=periodc"], "walls.left.type", "periodic"),
+        (
+            ['bodies=[{shape = "circle", center = [1e-4, 5e-4], radius = 2e-4, T = 30.0}]'],
+            "bodies[0].center",
+            "crosses the periodic seam",
+        ),
+    ],
+)
 def test_periodic_walls_errors(overrides, path, text):
     with pytest.raises(SceneError) as info:
         load_scene("poiseuille", overrides)
@@ -432,12 +538,13 @@ def test_periodic_walls_errors(overrides, path, text):
 
 def test_periodic_layout_has_no_side_walls():
     from psph.scene.layout import build_layout
+
     lay = build_layout(load_scene("poiseuille"))
     P = lay.initial
     assert lay.periodic_x and lay.box[0] == 0.0 and lay.box[2] == pytest.approx(1e-3)
     assert lay.bounds[0] == -math.inf and lay.bounds[2] == math.inf and lay.bounds[1] == lay.box[1]
     walls = P["kind"] == 1
-    assert P["x"][walls].min() > 0 and P["x"][walls].max() < 1e-3       # only the plates, below and above
+    assert P["x"][walls].min() > 0 and P["x"][walls].max() < 1e-3  # only the plates, below and above
     assert np.all((P["y"][walls] < 0) | (P["y"][walls] > 1e-3))
     assert lay.count(1) == 2 * lay.layers * lay.nx
 
@@ -445,6 +552,7 @@ def test_periodic_layout_has_no_side_walls():
 def test_readme_lists_every_scene_key():
     """The README's field table is generated from the schema; a key added without it fails here."""
     from pathlib import Path
+
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     missing = [full for full, *_ in reference() if f"| `{full}` |" not in readme]
     assert not missing, f"README.md field table lacks {missing}: regenerate it from psph.scene.schema.reference()"

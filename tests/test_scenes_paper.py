@@ -5,6 +5,7 @@ y = 0.6 + 0.2 sin(-pi x) (Fig. 2) and the heated box swept over gamma and c0^2 (
 Coarse versions run here (20-25 particles across); the measures are those of the sweep and
 compare-eos commands (psph.studies.sweep.fluid_measures).
 """
+
 import csv
 import math
 import os
@@ -50,6 +51,7 @@ def series(h5, measure):
 
 # ------------------------------------------------------------------ the scenes
 
+
 def test_the_paper_scenes_are_built_in():
     names = {name for name, _ in list_builtin()}
     assert {"solid-conduction", "pipe", "rayleigh-benard", "heated-box"} <= names
@@ -77,19 +79,24 @@ def test_pipe_scene_is_fig_1():
     assert all(sc["walls"][s]["type"] == "adiabatic" for s in ("left", "right", "bottom", "top"))
     Lx, Ly = sc["domain"]["size"]
     (cx, cy), R = body["center"], body["radius"]
-    assert R < cx < Lx - R and R < cy < Ly - R     # the pipe lies inside the enclosure
+    assert R < cx < Lx - R and R < cy < Ly - R  # the pipe lies inside the enclosure
     text = (ROOT / "psph" / "scene" / "builtin" / "pipe.toml").read_text()
-    assert "Enclosure" in text and "1 m x 1 m" in text   # the chosen size and why
+    assert "Enclosure" in text and "1 m x 1 m" in text  # the chosen size and why
     lay = build_layout(sc)
-    assert lay.count(2) > 0                          # body particles exist
+    assert lay.count(2) > 0  # body particles exist
 
 
 def test_rayleigh_benard_scene_is_fig_2():
     sc = load_scene("rayleigh-benard")
     assert sc["domain"]["size"] == [1.0, 1.0]
     (region,) = sc["initial"]["regions"]
-    assert (region["shape"], region["a"], region["b"], region["side"], region["T"]) == \
-        ("sinusoid", 0.6, 0.2, "below", 80.0)
+    assert (region["shape"], region["a"], region["b"], region["side"], region["T"]) == (
+        "sinusoid",
+        0.6,
+        0.2,
+        "below",
+        80.0,
+    )
     assert region["k"] == pytest.approx(-math.pi, rel=1e-15)
     assert sc["initial"]["T"] == 40.0
     P = build_layout(sc).initial
@@ -106,14 +113,22 @@ def test_heated_box_runs_to_500_s():
     assert (sc["walls"]["left"]["T"], sc["walls"]["right"]["T"], sc["initial"]["T"]) == (80.0, 40.0, 60.0)
 
 
-@pytest.mark.parametrize("name,dx,end", [("pipe", 0.04, 20.0), ("rayleigh-benard", 0.04, 20.0),
-                                         ("heated-box", 0.05, 20.0), ("solid-conduction", 0.01, 4.0)])
+@pytest.mark.parametrize(
+    "name,dx,end",
+    [
+        ("pipe", 0.04, 20.0),
+        ("rayleigh-benard", 0.04, 20.0),
+        ("heated-box", 0.05, 20.0),
+        ("solid-conduction", 0.01, 4.0),
+    ],
+)
 @pytest.mark.slow
 def test_scene_runs_on_two_ranks(tmp_path, name, dx, end):
     """Coarse and short: the full-size runs are the README figures (docs/FIGURES.md)."""
     out = tmp_path / name
-    result = psph(name, "--set", f"particles.dx={dx}", "--end-time", end, "--out", out, "--no-progress",
-                  "--no-plot", np_=2)
+    result = psph(
+        name, "--set", f"particles.dx={dx}", "--end-time", end, "--out", out, "--no-progress", "--no-plot", np_=2
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     steps = list_steps(out / "snapshots.h5")
     assert steps[-1][1] == end and all(s[3] for s in steps)
@@ -122,12 +137,14 @@ def test_scene_runs_on_two_ranks(tmp_path, name, dx, end):
 
 # ------------------------------------------------------------------ the sweeps (Figs. 3 and 4)
 
+
 def test_the_sweep_axis_is_the_one_set_with_commas():
     fixed, key, values = sweep_axis(["eos.c0_sq=0.01", "eos.gamma=1,2,4,7", "physics.gravity=[0.0,-0.001]"], [])
     assert key == "eos.gamma" and values == ["1", "2", "4", "7"]
     assert fixed == ["eos.c0_sq=0.01", "physics.gravity=[0.0,-0.001]"]
     assert sweep_axis([], ["eos.c0_sq=0.01,0.05"])[1:] == ("eos.c0_sq", ["0.01", "0.05"])
     from psph.errors import PsphError
+
     with pytest.raises(PsphError, match="only one key"):
         sweep_axis(["eos.gamma=1,2", "eos.c0_sq=0.01,0.05"], [])
     with pytest.raises(PsphError, match="no sweep axis"):
@@ -181,11 +198,13 @@ def test_small_c0_sq_lets_gravity_compact_the_fluid(tmp_path):
 
 # ------------------------------------------------------------------ buoyancy: energy EOS vs Morris
 
+
 def compare(tmp_path, scene, *sets, end):
     out = tmp_path / "cmp"
     args = [a for s in sets for a in ("--set", s)]
-    result = psph("compare-eos", scene, "--laws", "morris,energy", *args, "--end-time", end, "--out", out,
-                  "--no-progress")
+    result = psph(
+        "compare-eos", scene, "--laws", "morris,energy", *args, "--end-time", end, "--out", out, "--no-progress"
+    )
     assert result.returncode == 0, result.stdout + result.stderr
     rows = {r["law"]: r for r in read_csv(out / "compare-eos.csv")}
     assert set(rows) == {"morris", "energy"} and all(r["status"] == "ok" for r in rows.values())
@@ -211,13 +230,14 @@ def test_hot_fluid_overturns_with_the_energy_eos_only(tmp_path):
     under Morris temperature does not enter the pressure and the split only diffuses.
     (Morris gets a background pressure: with p = c0^2 (rho - rho0) alone the rarefied top goes
     into tension and particles clump and leave the box.)"""
-    coh = compare(tmp_path, "rayleigh-benard", "particles.dx=0.05", "eos.p_background=2.0",
-                  "time.output_interval=25", end=300.0)
+    coh = compare(
+        tmp_path, "rayleigh-benard", "particles.dx=0.05", "eos.p_background=2.0", "time.output_interval=25", end=300.0
+    )
     rise = {law: s[-1] - s[1] for law, s in coh.items()}
     # measured 0.076 (0.105 before the viscous lattice calibration, psph.physics.momentum: the
     # overturning is a slow instability whose pace a 1 % change of viscosity shifts)
     assert rise["energy"] > 0.06, coh
-    assert coh["energy"][-1] > coh["energy"][-2] > coh["energy"][-3], coh   # still climbing at the end
+    assert coh["energy"][-1] > coh["energy"][-2] > coh["energy"][-3], coh  # still climbing at the end
     assert rise["morris"] < 0.01, coh
 
 
@@ -225,25 +245,26 @@ def test_hot_fluid_overturns_with_the_energy_eos_only(tmp_path):
 def test_hot_fluid_rises_from_the_pipe_with_the_energy_eos_only(tmp_path):
     """Fig. 1 coarse: the centre of heat climbs above the pipe under the energy law and sinks
     under Morris. (A weak effect at this resolution: about +0.014 m against -0.011 m in 250 s.)"""
-    coh = compare(tmp_path, "pipe", "particles.dx=0.04", "eos.p_background=2.0", "time.output_interval=50",
-                  end=300.0)
-    energy, morris = coh["energy"][1:], coh["morris"][1:]   # from t = 50 s: the hot half is defined
+    coh = compare(tmp_path, "pipe", "particles.dx=0.04", "eos.p_background=2.0", "time.output_interval=50", end=300.0)
+    energy, morris = coh["energy"][1:], coh["morris"][1:]  # from t = 50 s: the hot half is defined
     assert energy[-1] - energy[0] > 0.008, coh
-    assert sum(b > a for a, b in zip(energy, energy[1:])) >= len(energy) - 2, coh   # rising, not noise
+    assert sum(b > a for a, b in zip(energy, energy[1:])) >= len(energy) - 2, coh  # rising, not noise
     assert morris[-1] - morris[0] < 0.003, coh
     assert (energy[-1] - energy[0]) - (morris[-1] - morris[0]) > 0.015, coh
 
 
 @pytest.mark.slow
 def test_hot_fluid_rises_from_the_heated_wall_with_the_energy_eos_only(tmp_path):
-    coh = compare(tmp_path, "heated-box", "particles.dx=0.05", "eos.p_background=2.0", "time.output_interval=50",
-                  end=300.0)
+    coh = compare(
+        tmp_path, "heated-box", "particles.dx=0.05", "eos.p_background=2.0", "time.output_interval=50", end=300.0
+    )
     energy, morris = coh["energy"][1:], coh["morris"][1:]
     assert energy[-1] - energy[0] > 0.03, coh
     assert morris[-1] - morris[0] < 0.01, coh
 
 
 # ------------------------------------------------------------------ eq. (4): the time-step constant
+
 
 @pytest.mark.slow
 def test_dtconst_finds_the_conduction_constant(tmp_path):
@@ -262,12 +283,13 @@ def test_dtconst_finds_the_conduction_constant(tmp_path):
 
 @pytest.mark.slow
 def test_study_commands_report_bad_input_plainly():
-    for args, message in ((("compare-eos", "pipe", "--laws", "morris,ideal-gas"), "--laws: unknown law"),
-                          (("compare-eos", "pipe", "--set", "eos.law=tait"), "compare-eos chooses the law"),
-                          (("sweep", "pipe", "--set", "eos.gamma=1,2", "--set", "eos.c0_sq=0.01,0.1"),
-                           "only one key can vary"),
-                          (("sweep", "pipe", "--set", "eos.gamma=1,-2"), "eos.gamma"),
-                          (("dtconst", "pipe"), "must not move")):
+    for args, message in (
+        (("compare-eos", "pipe", "--laws", "morris,ideal-gas"), "--laws: unknown law"),
+        (("compare-eos", "pipe", "--set", "eos.law=tait"), "compare-eos chooses the law"),
+        (("sweep", "pipe", "--set", "eos.gamma=1,2", "--set", "eos.c0_sq=0.01,0.1"), "only one key can vary"),
+        (("sweep", "pipe", "--set", "eos.gamma=1,-2"), "eos.gamma"),
+        (("dtconst", "pipe"), "must not move"),
+    ):
         result = psph(*args)
         assert result.returncode == 2, (args, result.stderr)
         assert result.stderr.startswith("psph: error: ") and message in result.stderr, (args, result.stderr)

@@ -1,4 +1,5 @@
 """`python -m psph study` and the analytic references it scores runs against."""
+
 import csv
 import math
 
@@ -11,8 +12,8 @@ from psph.scene.layout import build_layout
 from psph.studies import references as refs
 from psph.studies.study import COLUMNS, observed_orders, pareto_front
 
-ALPHA = 52.0 / (1000.0 * 460.0)       # the paper's solid
-SOLID_DX = 0.004638461538461538       # solid-conduction's own spacing
+ALPHA = 52.0 / (1000.0 * 460.0)  # the paper's solid
+SOLID_DX = 0.004638461538461538  # solid-conduction's own spacing
 
 PLATE_TOML = """
 name = "study-plate"
@@ -45,14 +46,15 @@ end = 2.0
 def heat_equation_residual(T, x, y, t, alpha, hx=1e-4, ht=1e-4):
     """(dT/dt - alpha lap T) / max(|dT/dt|, |alpha lap T|) by central differences."""
     dTdt = (T(x, y, t + ht) - T(x, y, t - ht)) / (2 * ht)
-    lap = ((T(x + hx, y, t) - 2 * T(x, y, t) + T(x - hx, y, t)) +
-           (T(x, y + hx, t) - 2 * T(x, y, t) + T(x, y - hx, t))) / hx**2
+    lap = (
+        (T(x + hx, y, t) - 2 * T(x, y, t) + T(x - hx, y, t)) + (T(x, y + hx, t) - 2 * T(x, y, t) + T(x, y - hx, t))
+    ) / hx**2
     scale = np.maximum(np.abs(dTdt), np.abs(alpha * lap))
     return np.abs(dTdt - alpha * lap) / scale
 
 
 def test_erf_reference_solves_the_heat_equation():
-    normal = (-1.0, 0.5)                                   # oblique: both directions take part
+    normal = (-1.0, 0.5)  # oblique: both directions take part
     point = (0.1, 0.03)
 
     def T(x, y, t):
@@ -82,9 +84,15 @@ def test_plate_series_solves_the_heat_equation_with_fixed_edges():
     assert T(np.array([a / 2]), np.array([b / 2]), 1e-3)[0] == pytest.approx(80.0, abs=1e-6)
     # the factored evaluation equals the double series summed term by term
     t, xs, ys = 2.0, 0.03, 0.02
-    direct = sum(16 / (math.pi**2 * m * n) * math.sin(m * math.pi * xs / a) * math.sin(n * math.pi * ys / b)
-                 * math.exp(-ALPHA * math.pi**2 * (m * m / a**2 + n * n / b**2) * t)
-                 for m in range(1, 200, 2) for n in range(1, 200, 2))
+    direct = sum(
+        16
+        / (math.pi**2 * m * n)
+        * math.sin(m * math.pi * xs / a)
+        * math.sin(n * math.pi * ys / b)
+        * math.exp(-ALPHA * math.pi**2 * (m * m / a**2 + n * n / b**2) * t)
+        for m in range(1, 200, 2)
+        for n in range(1, 200, 2)
+    )
     assert T(np.array([xs]), np.array([ys]), t)[0] == pytest.approx(40.0 + 40.0 * direct, rel=1e-12)
 
 
@@ -102,8 +110,13 @@ def test_references_and_cavity_table():
 def test_reference_detection(tmp_path):
     plate = tmp_path / "plate.toml"
     plate.write_text(PLATE_TOML)
-    cases = {"solid-conduction": "erf-half-planes", str(plate): "plate-fixed-walls", "demo": None,
-             "poiseuille": "poiseuille", "cavity": None}
+    cases = {
+        "solid-conduction": "erf-half-planes",
+        str(plate): "plate-fixed-walls",
+        "demo": None,
+        "poiseuille": "poiseuille",
+        "cavity": None,
+    }
     for case, expected in cases.items():
         scene = load_scene(case)
         found = refs.find_reference(scene, build_layout(scene))
@@ -129,8 +142,18 @@ def read_rows(path):
 
 def test_study_solid_conduction_converges(tmp_path, capsys):
     dxs = [SOLID_DX, SOLID_DX / 2]
-    rc = main(["study", "solid-conduction", "--dx", ",".join(repr(d) for d in dxs), "--kernel", "cubic",
-               "--out", str(tmp_path)])
+    rc = main(
+        [
+            "study",
+            "solid-conduction",
+            "--dx",
+            ",".join(repr(d) for d in dxs),
+            "--kernel",
+            "cubic",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert rc == 0
     out = capsys.readouterr().out
     rows = read_rows(tmp_path / "study.csv")
@@ -142,8 +165,8 @@ def test_study_solid_conduction_converges(tmp_path, capsys):
     order = observed_orders(rows)[("cubic", 0.25)]
     assert order > 0
     assert f"cubic dt-safety 0.25: {order:.2f}" in out
-    assert "err max" in out                                  # the table was printed
-    assert pareto_front(rows)                                # at least one run is on the front
+    assert "err max" in out  # the table was printed
+    assert pareto_front(rows)  # at least one run is on the front
     png = (tmp_path / "study.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     assert (tmp_path / "runs").is_dir() and len(list((tmp_path / "runs").iterdir())) == 2
@@ -210,14 +233,15 @@ def test_study_poiseuille_converges(tmp_path, capsys):
     u0 = 2e-4 * 1e-3**2 / (8 * 1e-6)
     errors = [r["err_max"] / u0 for r in rows]
     assert errors[0] > errors[1] > errors[2] > 0, errors
-    assert errors[2] < 0.003, errors                   # 0.2 % of the peak speed at 40 across
-    assert observed_orders(rows)[("cubic", 0.125)] > 1.2     # dt-safety: time.viscous, the limit that binds
-    assert all(int(r["n_measured"]) == int(r["material_particles"]) for r in rows)   # every fluid particle
+    assert errors[2] < 0.003, errors  # 0.2 % of the peak speed at 40 across
+    assert observed_orders(rows)[("cubic", 0.125)] > 1.2  # dt-safety: time.viscous, the limit that binds
+    assert all(int(r["n_measured"]) == int(r["material_particles"]) for r in rows)  # every fluid particle
     assert "err max [m/s]" in out and "max |vx - vx_exact|" in out
 
 
 def test_dt_safety_sets_the_constant_of_the_binding_limit():
     from psph.studies.study import safety_keys
-    assert safety_keys(load_scene("poiseuille")) == ("viscous",)           # a slow viscous flow
+
+    assert safety_keys(load_scene("poiseuille")) == ("viscous",)  # a slow viscous flow
     assert safety_keys(load_scene("demo")) == ("cfl", "force")
     assert safety_keys(load_scene("solid-conduction")) == ("conduction",)

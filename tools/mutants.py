@@ -11,6 +11,7 @@ uncommitted changes are tested too. Each run gets an empty numba cache: numba ch
 mtime of a cached function's own file, so compiled code of the unmutated tree (or of another
 mutant) could otherwise run in place of the mutated code and pass or fail it wrongly.
 """
+
 import argparse
 import os
 import re
@@ -25,7 +26,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 LIST = ROOT / "tools" / "mutants.toml"
-PER_RUN_TIMEOUT = 900   # seconds; a hang counts as a kill (CI would fail too)
+PER_RUN_TIMEOUT = 900  # seconds; a hang counts as a kill (CI would fail too)
 
 
 def load(path=LIST) -> dict:
@@ -46,8 +47,12 @@ def stale(root: Path, mutant: dict) -> str:
 
 
 def tree_files(root: Path) -> list[str]:
-    out = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=root,
-                         check=True, capture_output=True).stdout.decode()
+    out = subprocess.run(
+        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        cwd=root,
+        check=True,
+        capture_output=True,
+    ).stdout.decode()
     return [f for f in out.split("\0") if f and (root / f).is_file()]
 
 
@@ -62,15 +67,16 @@ def run_tests(scratch: Path, tests: list[str], cache_dir: Path) -> tuple[str, st
     env = dict(os.environ, PYTHONPATH=str(scratch), NUMBA_CACHE_DIR=str(cache_dir), PYTHONDONTWRITEBYTECODE="1")
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "--no-header", *tests]
     try:
-        proc = subprocess.run(cmd, cwd=scratch, env=env, capture_output=True, text=True, timeout=PER_RUN_TIMEOUT,
-                              stdin=subprocess.DEVNULL)
+        proc = subprocess.run(
+            cmd, cwd=scratch, env=env, capture_output=True, text=True, timeout=PER_RUN_TIMEOUT, stdin=subprocess.DEVNULL
+        )
     except subprocess.TimeoutExpired:
         return "timeout", ("", "")
     if proc.returncode == 0:
         return "passed", ("", "")
     failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", proc.stdout, re.M)
-    message = re.findall(r"^E +(\S.*)$", proc.stdout, re.M)      # the first line of the failure
-    if proc.returncode in (1, 2):       # a failed test, or one that could not even be collected
+    message = re.findall(r"^E +(\S.*)$", proc.stdout, re.M)  # the first line of the failure
+    if proc.returncode in (1, 2):  # a failed test, or one that could not even be collected
         return "failed", (failed[0] if failed else f"pytest exit {proc.returncode}", message[0] if message else "")
     last = (proc.stdout + proc.stderr).strip().splitlines()
     return f"error: pytest exit {proc.returncode}", (last[-1] if last else "", "")
@@ -79,8 +85,14 @@ def run_tests(scratch: Path, tests: list[str], cache_dir: Path) -> tuple[str, st
 def check_import_path(scratch: Path):
     """The scratch copy, not the installed tree, must be what `import psph` finds there."""
     env = dict(os.environ, PYTHONPATH=str(scratch))
-    where = subprocess.run([sys.executable, "-c", "import psph; print(psph.__file__)"], cwd=scratch, env=env,
-                           check=True, capture_output=True, text=True).stdout.strip()
+    where = subprocess.run(
+        [sys.executable, "-c", "import psph; print(psph.__file__)"],
+        cwd=scratch,
+        env=env,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout.strip()
     if not Path(where).resolve().is_relative_to(scratch.resolve()):
         sys.exit(f"mutants: error: psph imports from {where}, not from the scratch copy {scratch}")
 
@@ -138,8 +150,11 @@ def main(argv=None) -> int:
                 shutil.rmtree(cache, ignore_errors=True)
             verdict = {"passed": "**survived**", "failed": "killed", "timeout": "killed (timeout)"}.get(result, result)
             rows.append((m["name"], m["file"], verdict, by))
-            print(f"mutants: {m['name']}: {verdict} {by} ({time.perf_counter() - t0:.0f} s)" + (f"\n    {why}" if why else ""),
-                  flush=True)
+            print(
+                f"mutants: {m['name']}: {verdict} {by} ({time.perf_counter() - t0:.0f} s)"
+                + (f"\n    {why}" if why else ""),
+                flush=True,
+            )
     print()
     print(table(rows))
     killed = sum(r[2].startswith("killed") for r in rows)

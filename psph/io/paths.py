@@ -6,6 +6,7 @@ the name holds ("../../x", "/etc", NUL). A path the user gives (--out, --png) is
 missing parent directories are created (as mkdir -p does), but a path that is a file, a device,
 read-only, or under /proc, /sys or /dev is refused with one line naming the option.
 """
+
 from __future__ import annotations
 
 import os
@@ -69,16 +70,19 @@ def check_output_dir(path, option: str = "--out") -> str:
         raise InputError(f"{option}: the path contains a NUL character")
     system = _under_system_dir(text)
     if system:
-        raise InputError(f"{option} {text}: is under {system}, a system directory, not a place for output; "
-                         "choose a directory of your own")
+        raise InputError(
+            f"{option} {text}: is under {system}, a system directory, not a place for output; "
+            "choose a directory of your own"
+        )
     if os.path.lexists(text) and not os.path.isdir(text):
-        raise InputError(f"{option} {text}: exists and is not a directory; give a directory "
-                         "(a run writes snapshots.h5, diagnostics.csv and run.json into it)")
+        raise InputError(
+            f"{option} {text}: exists and is not a directory; give a directory "
+            "(a run writes snapshots.h5, diagnostics.csv and run.json into it)"
+        )
     base = _first_existing(text)
     if not os.path.isdir(base):
-        raise InputError(f"{option} {text}: {base} is a file, so the directory cannot be created; "
-                         "choose another path")
-    try:   # a real write: permissions, a read-only file system, quotas all show here
+        raise InputError(f"{option} {text}: {base} is a file, so the directory cannot be created; choose another path")
+    try:  # a real write: permissions, a read-only file system, quotas all show here
         with tempfile.TemporaryFile(dir=base):
             pass
     except OSError as exc:

@@ -79,9 +79,7 @@ def _draw(ax, fields, values, kind, spacing, norm, cmap):
             colours = np.tile(to_rgba(colour), (int(mask.sum()), 1))
             collections.append(ax.scatter(x[mask], y[mask], s=1, marker="s", c=colours, linewidths=0))
     fluid = kind == FLUID
-    mappable = ax.scatter(
-        x[fluid], y[fluid], s=1, marker="s", c=values[fluid], cmap=cmap, norm=norm, linewidths=0
-    )
+    mappable = ax.scatter(x[fluid], y[fluid], s=1, marker="s", c=values[fluid], cmap=cmap, norm=norm, linewidths=0)
     collections.append(mappable)
     pad = spacing
     if len(x):
@@ -182,7 +180,7 @@ def plot_grid(items, png_path, field="T", vmin=None, vmax=None, ncols=None) -> s
         ax.xaxis.label.set_size(8)
         ax.yaxis.label.set_size(8)
         panels.append((ax, spacing, collections))
-    for ax in list(axes.flat)[len(loaded):]:
+    for ax in list(axes.flat)[len(loaded) :]:
         ax.set_axis_off()
     fig.colorbar(mappable, ax=axes, label=label, shrink=0.9)
     _fit_marker_sizes(fig, panels)

@@ -37,8 +37,7 @@ from psph.io.snapshots import step_name, steps_in
 
 # Persistent particle fields the output contract lacks, the rates of the next half kick, and n
 # (evolved with particles.density = "continuity"; on walls the lagged boundary value).
-RESTART_FIELDS = ("cp", "kappa", "mu", "rho0", "ax", "ay", "dUdt", "n") + \
-    (("dndt",) if "dndt" in FLOAT_FIELDS else ())
+RESTART_FIELDS = ("cp", "kappa", "mu", "rho0", "ax", "ay", "dUdt", "n") + (("dndt",) if "dndt" in FLOAT_FIELDS else ())
 # What a restart restores, per particle.
 RESTORED_FIELDS = ("id", "kind", "x", "y", "vx", "vy", "m", "T", "U", "rho") + RESTART_FIELDS
 
@@ -59,12 +58,12 @@ def snapshot_path(out) -> str:
 # ----------------------------------------------------------------------------- reading
 @dataclass
 class RestartPoint:
-    path: str            # the snapshots.h5 it came from
-    index: int           # output index K of Step#K
+    path: str  # the snapshots.h5 it came from
+    index: int  # output index K of Step#K
     time: float
     step: int
-    fields: dict         # RESTORED_FIELDS -> arrays sorted by id
-    scene_toml: str      # scene of the run that wrote the file
+    fields: dict  # RESTORED_FIELDS -> arrays sorted by id
+    scene_toml: str  # scene of the run that wrote the file
     ranks: int
     limits: dict | None  # the time-step limits the run held at that step (None: recompute)
     checkpoint: bool = False  # a step written on a stop between outputs (no diagnostics row)
@@ -88,22 +87,28 @@ def load_restart(out) -> RestartPoint:
     """
     path = snapshot_path(out)
     if not os.path.exists(path):
-        raise InputError(f"{path}: no such snapshot file; --restart needs the output directory of an "
-                         "earlier run (OUT, holding snapshots.h5)")
+        raise InputError(
+            f"{path}: no such snapshot file; --restart needs the output directory of an "
+            "earlier run (OUT, holding snapshots.h5)"
+        )
     if not h5py.is_hdf5(path):
         raise InputError(f"{path}: not an HDF5 file (truncated or damaged?); cannot restart from it")
     try:
         with h5py.File(path, "r") as f:
             steps = [s for s in steps_in(f) if s[3]]
             if not steps:
-                raise InputError(f"{path}: no complete snapshot to restart from (every Step# group was "
-                                 "interrupted or there is none); run the case from the start")
+                raise InputError(
+                    f"{path}: no complete snapshot to restart from (every Step# group was "
+                    "interrupted or there is none); run the case from the start"
+                )
             index, time, step, _ = steps[-1]
             group = f[step_name(index)]
             missing = [k for k in RESTORED_FIELDS if k not in group]
             if missing:
-                raise InputError(f"{path}: {step_name(index)} lacks the restart fields {', '.join(missing)} "
-                                 "(written by an older psph?); run the case from the start")
+                raise InputError(
+                    f"{path}: {step_name(index)} lacks the restart fields {', '.join(missing)} "
+                    "(written by an older psph?); run the case from the start"
+                )
             fields = {k: group[k][()] for k in RESTORED_FIELDS}
             saved = group.attrs.get(LIMITS_ATTR)
             limits = None
@@ -133,12 +138,15 @@ def restored_particles(point: RestartPoint, layout):
     P0 = layout.materialise()
     f = point.fields
     if len(f["id"]) != len(P0) or not np.array_equal(np.sort(P0["id"]), f["id"]):
-        raise InputError(f"{point.path}: {step_name(point.index)} has {len(f['id'])} particles but this scene "
-                         f"makes {len(P0)}; restart with the scene (and --set values) that wrote it")
+        raise InputError(
+            f"{point.path}: {step_name(point.index)} has {len(f['id'])} particles but this scene "
+            f"makes {len(P0)}; restart with the scene (and --set values) that wrote it"
+        )
     order = np.argsort(P0["id"], kind="stable")
     if not np.array_equal(P0["kind"][order], f["kind"]):
-        raise InputError(f"{point.path}: particle kinds differ from this scene's; restart with the scene "
-                         "that wrote the file")
+        raise InputError(
+            f"{point.path}: particle kinds differ from this scene's; restart with the scene that wrote the file"
+        )
     P = P0.take(order)
     for name in RESTORED_FIELDS:
         P[name][:] = f[name]
@@ -176,7 +184,7 @@ def _flat(table, prefix=""):
 def _same(a, b) -> bool:
     if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
         return len(a) == len(b) and all(map(_same, a, b))
-    if isinstance(a, dict) and isinstance(b, dict):   # TOML has no None: a missing key is unset
+    if isinstance(a, dict) and isinstance(b, dict):  # TOML has no None: a missing key is unset
         return all(_same(a.get(k), b.get(k)) for k in set(a) | set(b))
     if isinstance(a, bool) or isinstance(b, bool):
         return a is b
@@ -187,7 +195,7 @@ def check_scene(point: RestartPoint, scene: dict) -> None:
     """Refuse a restart whose scene differs from the stored one in anything but
     RESTART_MAY_CHANGE, naming the first differing key."""
     if not point.scene_toml:
-        return   # a file without its scene (written by hand): nothing to compare with
+        return  # a file without its scene (written by hand): nothing to compare with
     try:
         stored = dict(_flat(tomllib.loads(point.scene_toml)))
     except tomllib.TOMLDecodeError:
@@ -201,7 +209,8 @@ def check_scene(point: RestartPoint, scene: dict) -> None:
             raise InputError(
                 f"{key}: {_shown(new)} here but {_shown(old)} in the run being continued ({point.path}); a "
                 f"restart may change only {', '.join(RESTART_MAY_CHANGE)} (--end-time among them): restart "
-                "with the scene and --set values that wrote it, or start a new run with --out")
+                "with the scene and --set values that wrote it, or start a new run with --out"
+            )
 
 
 def _shown(value) -> str:
@@ -210,6 +219,7 @@ def _shown(value) -> str:
     if isinstance(value, float):
         return f"{value:g}" if float(f"{value:g}") == value else repr(value)
     from psph.scene.tomlio import value_text
+
     try:
         return value_text(value)
     except (TypeError, ValueError):

@@ -20,8 +20,8 @@ import time
 from psph.errors import InputError, PsphError
 
 LOCK_NAME = ".lock"
-RUN_FILES = ("snapshots.h5", "diagnostics.csv", "run.json")        # a directory with one holds a run
-REPLACED = RUN_FILES + ("snapshots.xdmf", "snapshots.d")           # what --overwrite removes
+RUN_FILES = ("snapshots.h5", "diagnostics.csv", "run.json")  # a directory with one holds a run
+REPLACED = RUN_FILES + ("snapshots.xdmf", "snapshots.d")  # what --overwrite removes
 
 
 def _describe_run(out) -> str:
@@ -29,8 +29,9 @@ def _describe_run(out) -> str:
     try:
         with open(os.path.join(out, "run.json")) as f:
             log = json.load(f)
-        status = {"ok": "a finished run", "blow-up": "a run that blew up",
-                  "interrupted": "a stopped run"}.get(log.get("status"), "a run")
+        status = {"ok": "a finished run", "blow-up": "a run that blew up", "interrupted": "a stopped run"}.get(
+            log.get("status"), "a run"
+        )
         return f"{status} (t = {float(log.get('simulated_time', 0.0)):.6g} s)"
     except (OSError, ValueError, TypeError, AttributeError):
         return "an unfinished run (no run.json: still running elsewhere, or killed)"
@@ -65,15 +66,19 @@ class RunDirectory:
         except BlockingIOError:
             holder = os.pread(fd, 4096, 0).decode("utf-8", "replace").strip() or "holder unknown"
             os.close(fd)
-            raise InputError(f"{out}: another psph run is writing here ({holder}); wait for it to end, "
-                             "or give this run another --out") from None
+            raise InputError(
+                f"{out}: another psph run is writing here ({holder}); wait for it to end, "
+                "or give this run another --out"
+            ) from None
         self._fd = fd
         existing = [name for name in RUN_FILES if os.path.exists(os.path.join(out, name))]
         if existing and not resume:
             if not overwrite:
-                raise InputError(f"{out}: holds {_describe_run(out)} already ({', '.join(existing)}); continue "
-                                 f"it with --restart {out}, write elsewhere with --out, or replace it with "
-                                 "--overwrite")
+                raise InputError(
+                    f"{out}: holds {_describe_run(out)} already ({', '.join(existing)}); continue "
+                    f"it with --restart {out}, write elsewhere with --out, or replace it with "
+                    "--overwrite"
+                )
             for name in REPLACED:
                 path = os.path.join(out, name)
                 if os.path.isdir(path):

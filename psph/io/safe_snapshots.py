@@ -26,7 +26,7 @@ import h5py
 from psph.errors import OutputError
 from psph.io.snapshots import STEP_NAME, SnapshotWriter, step_name, write_step_group
 
-STEP_DIR_SUFFIX = ".d"      # snapshots.h5 -> snapshots.d/
+STEP_DIR_SUFFIX = ".d"  # snapshots.h5 -> snapshots.d/
 
 
 def step_directory(h5path) -> str:
@@ -67,7 +67,7 @@ def write_atomically(path, fill):
         try:
             view = memoryview(image)
             while view:
-                view = view[os.write(fd, view):]
+                view = view[os.write(fd, view) :]
             os.fsync(fd)
         finally:
             os.close(fd)
@@ -83,14 +83,19 @@ def write_atomically(path, fill):
 
 def is_disk_full(exc) -> bool:
     text = str(exc)
-    return getattr(exc, "errno", None) in (errno.ENOSPC, errno.EDQUOT) or "No space left" in text \
-        or "errno = 28" in text or "Disk quota" in text
+    return (
+        getattr(exc, "errno", None) in (errno.ENOSPC, errno.EDQUOT)
+        or "No space left" in text
+        or "errno = 28" in text
+        or "Disk quota" in text
+    )
 
 
 def step_indices(h5path) -> dict:
     """{index: time} of the complete steps an index file links to (hard groups, as older psph
     wrote them, count as well)."""
     from psph.io.snapshots import steps_in
+
     with h5py.File(h5path, "r") as f:
         return {index: time for index, time, _step, complete in steps_in(f) if complete}
 
@@ -104,10 +109,10 @@ class SafeSnapshotWriter(SnapshotWriter):
     def __init__(self, path, comm=None, scene_toml="", version="", mode="auto", resume_after=None, versions=None):
         self.resume_after = resume_after
         self._step_attrs = {}
-        self.steps = {}     # rank 0: {index: time} of the complete steps in the index
+        self.steps = {}  # rank 0: {index: time} of the complete steps in the index
         super().__init__(path, comm, scene_toml, version, mode, versions)
         if self.mode == "mpio" and resume_after is not None:
-            with self._open_mpio("a") as f:   # collective: every rank drops the same groups
+            with self._open_mpio("a") as f:  # collective: every rank drops the same groups
                 for key in list(f.keys()):
                     match = STEP_NAME.match(key)
                     if match and int(match.group(1)) > resume_after:
@@ -145,8 +150,10 @@ class SafeSnapshotWriter(SnapshotWriter):
     def output_error(self, exc, what):
         directory = os.path.dirname(os.path.abspath(self.path))
         cause = "the disk is full" if is_disk_full(exc) else f"cannot write ({exc})"
-        return OutputError(f"{directory}: {cause} while writing {what}; {self.last_complete()}; free space "
-                           f"(or copy {directory} to a bigger disk) and continue with --restart {directory}")
+        return OutputError(
+            f"{directory}: {cause} while writing {what}; {self.last_complete()}; free space "
+            f"(or copy {directory} to a bigger disk) and continue with --restart {directory}"
+        )
 
     # -- rank 0, gather mode ---------------------------------------------------------------
     def _create_serial(self):
@@ -155,7 +162,7 @@ class SafeSnapshotWriter(SnapshotWriter):
             self.steps = {k: t for k, t in step_indices(self.path).items() if k <= self.resume_after}
             self._adopt_hard_groups()
         else:
-            for name in os.listdir(self.step_dir):    # a replaced run's steps
+            for name in os.listdir(self.step_dir):  # a replaced run's steps
                 if name.endswith(".h5") or name.endswith(".tmp"):
                     os.remove(os.path.join(self.step_dir, name))
         try:
@@ -168,8 +175,10 @@ class SafeSnapshotWriter(SnapshotWriter):
         with h5py.File(self.path, "r") as f:
             hard = [k for k in self.steps if isinstance(f.get(step_name(k), getlink=True), h5py.HardLink)]
             for index in hard:
-                write_atomically(os.path.join(self.step_dir, step_file_name(index)),
-                                 lambda out, index=index: self._fill_copy(out, f, index))
+                write_atomically(
+                    os.path.join(self.step_dir, step_file_name(index)),
+                    lambda out, index=index: self._fill_copy(out, f, index),
+                )
 
     def _fill_copy(self, out, source, index):
         self._root_attributes(out)
@@ -186,6 +195,7 @@ class SafeSnapshotWriter(SnapshotWriter):
             self._root_attributes(f)
             for index in sorted(self.steps):
                 f[step_name(index)] = h5py.ExternalLink(f"{relative}/{step_file_name(index)}", step_name(index))
+
         write_atomically(self.path, fill)
 
     def _write_gathered(self, index, time, step, gathered):
@@ -194,10 +204,11 @@ class SafeSnapshotWriter(SnapshotWriter):
         def fill(f):
             self._root_attributes(f)
             write_step_group(f, index, time, step, columns, self._step_attrs)
+
         try:
             write_atomically(os.path.join(self.step_dir, step_file_name(index)), fill)
             kept = self.steps
-            self.steps = {k: t for k, t in kept.items() if k < index}   # later steps are replaced
+            self.steps = {k: t for k, t in kept.items() if k < index}  # later steps are replaced
             self.steps[index] = float(time)
             try:
                 self._write_index()

@@ -159,8 +159,7 @@ class SnapshotWriter:
     ``writer``.  The file is created (truncated) here, collectively.
     """
 
-    def __init__(self, path, comm=None, scene_toml: str = "", version: str = "", mode: str = "auto",
-                 versions=None):
+    def __init__(self, path, comm=None, scene_toml: str = "", version: str = "", mode: str = "auto", versions=None):
         self.path = os.fspath(path)
         self.comm = comm if comm is not None else SerialComm()
         mpi_h5py = _h5py_has_mpi()
@@ -362,22 +361,16 @@ def read_snapshot(path, index: int = -1):
             raise _input_error(f"{path}: not a psph snapshot file (no Step# groups); run a case first")
         complete = [s[0] for s in steps if s[3]]
         if not complete:
-            raise _input_error(
-                f"{path}: no complete snapshot (every Step# group was interrupted); rerun the case"
-            )
+            raise _input_error(f"{path}: no complete snapshot (every Step# group was interrupted); rerun the case")
         index = int(index)
         if index < 0:
             if -index > len(complete):
-                raise _input_error(
-                    f"{path}: index {index} out of range; the file has {len(complete)} complete steps"
-                )
+                raise _input_error(f"{path}: index {index} out of range; the file has {len(complete)} complete steps")
             chosen = complete[index]
         else:
             known = {s[0]: s[3] for s in steps}
             if index not in known:
-                raise _input_error(
-                    f"{path}: no {step_name(index)}; complete steps are {_ranges(complete)}"
-                )
+                raise _input_error(f"{path}: no {step_name(index)}; complete steps are {_ranges(complete)}")
             if not known[index]:
                 raise _input_error(
                     f"{path}: {step_name(index)} is incomplete (interrupted write); "

@@ -88,9 +88,7 @@ def write_xdmf(h5path, xdmf_path) -> str:
 
     root = ET.Element("Xdmf", Version="3.0")
     domain = ET.SubElement(root, "Domain")
-    series = ET.SubElement(
-        domain, "Grid", Name="particles", GridType="Collection", CollectionType="Temporal"
-    )
+    series = ET.SubElement(domain, "Grid", Name="particles", GridType="Collection", CollectionType="Temporal")
     written = []
     with open_for_reading(h5path) as f:
         for index, time, _step, complete in steps_in(f):
@@ -117,9 +115,7 @@ def write_xdmf(h5path, xdmf_path) -> str:
             for field in sorted(group):
                 if field in ("x", "y"):
                     continue
-                attribute = ET.SubElement(
-                    grid, "Attribute", Name=field, AttributeType="Scalar", Center="Node"
-                )
+                attribute = ET.SubElement(grid, "Attribute", Name=field, AttributeType="Scalar", Center="Node")
                 attribute.append(_data_item(h5name, group_name, field, group[field]))
         _write_points(f, written, h5path, points_file)
 

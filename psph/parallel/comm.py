@@ -3,6 +3,7 @@
 `seconds` is the wall time spent inside MPI calls (transfer plus waiting for the other
 ranks), `bytes_sent` the payload this rank sent point to point or all-to-all.
 """
+
 import sys
 import time
 
@@ -13,6 +14,7 @@ from mpi4py import MPI
 def mpi_versions() -> dict:
     """mpi4py's version and the MPI library's own (the first line of MPI_Get_library_version)."""
     import mpi4py
+
     first = MPI.Get_library_version().strip().splitlines()[0]
     return {"mpi4py": mpi4py.__version__, "mpi": " ".join(first.split())}
 
@@ -22,7 +24,7 @@ class Comm:
         self.mpi = mpi_comm if mpi_comm is not None else MPI.COMM_WORLD
         self.rank = self.mpi.Get_rank()
         self.size = self.mpi.Get_size()
-        self.seconds = 0.0        # time spent inside communication calls
+        self.seconds = 0.0  # time spent inside communication calls
         self.bytes_sent = 0
 
     def _timed(self, fn, *args, **kw):
@@ -80,13 +82,14 @@ class Comm:
         same user-facing error (a PsphError) raised on every rank at once. Input is judged once,
         on one rank, so an error is printed once and no rank starts work the others refused."""
         from psph.errors import PsphError
+
         if self.size == 1:
             return decide(*args)
         verdict = None
         if self.rank == 0:
             try:
                 verdict = (True, decide(*args))
-            except PsphError as exc:   # anything else is a bug: the CLI aborts the job
+            except PsphError as exc:  # anything else is a bug: the CLI aborts the job
                 verdict = (False, (type(exc).__name__, str(exc)))
         ok, value = self.bcast(verdict)
         if ok:
@@ -150,12 +153,12 @@ class Comm:
         """Rows of `send` grouped by destination rank (counts[r] rows for rank r) -> rows received."""
         counts = np.ascontiguousarray(counts, dtype=np.int64)
         if self.size == 1:
-            return np.ascontiguousarray(send[:counts[0]]).copy()
+            return np.ascontiguousarray(send[: counts[0]]).copy()
         if self.size == 2 and send.ndim == 2 and send.dtype == np.float64 and counts[self.rank] == 0:
             # one round with the only other rank instead of counts first, then rows
             other = 1 - self.rank
             start = int(counts[:other].sum())
-            return self.exchange([(send[start:start + counts[other]], other, 12)], [(other, 12)], send.shape[1])[0]
+            return self.exchange([(send[start : start + counts[other]], other, 12)], [(other, 12)], send.shape[1])[0]
         t = time.perf_counter()
         recv_counts = np.empty(self.size, dtype=np.int64)
         self.mpi.Alltoall(counts, recv_counts)
@@ -164,8 +167,9 @@ class Comm:
         rdispl = np.concatenate([[0], np.cumsum(recv_counts)[:-1]]) * width
         recv = np.empty((int(recv_counts.sum()),) + send.shape[1:], dtype=send.dtype)
         mpitype = MPI._typedict[send.dtype.char]
-        self.mpi.Alltoallv([np.ascontiguousarray(send), counts * width, sdispl, mpitype],
-                           [recv, recv_counts * width, rdispl, mpitype])
+        self.mpi.Alltoallv(
+            [np.ascontiguousarray(send), counts * width, sdispl, mpitype], [recv, recv_counts * width, rdispl, mpitype]
+        )
         self.seconds += time.perf_counter() - t
         self.bytes_sent += int((counts.sum() - counts[self.rank]) * width * send.dtype.itemsize)
         return recv

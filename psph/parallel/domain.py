@@ -15,6 +15,7 @@ wrapped back into [x0, x0 + period) before it is sorted, and migrates like any o
 Messages carry many fields as the columns of one float64 matrix; integer fields travel as
 their int64 bit patterns viewed as float64, so every value arrives bit for bit.
 """
+
 import numpy as np
 
 from psph.errors import PsphError
@@ -31,8 +32,10 @@ def balanced_edges(column_counts: np.ndarray, size: int) -> np.ndarray:
     """Column edges giving each rank about the same number of particles, >= 1 column each."""
     ncx = len(column_counts)
     if size > ncx:
-        raise PsphError(f"too many ranks: {size} ranks need at least {size} cell columns but the scene has "
-                        f"{ncx}; use at most {ncx} ranks or a smaller particles.dx")
+        raise PsphError(
+            f"too many ranks: {size} ranks need at least {size} cell columns but the scene has "
+            f"{ncx}; use at most {ncx} ranks or a smaller particles.dx"
+        )
     cum = np.concatenate([[0], np.cumsum(column_counts)])
     total = cum[-1]
     edges = [0]
@@ -78,7 +81,7 @@ def wrap_periodic(x, x0, period):
             x[i] -= period
         elif x[i] < x0:
             x[i] += period
-            if x[i] >= x1:      # -tiny + period rounds to the period itself
+            if x[i] >= x1:  # -tiny + period rounds to the period itself
                 x[i] = x0
 
 
@@ -127,7 +130,7 @@ class Domain:
         self.comm, self.grid = comm, grid
         self.rank, self.size = comm.rank, comm.size
         self.periodic, self.period = grid.periodic_x, grid.period
-        if self.periodic:       # a ring of strips; alone, a rank is its own neighbour on both sides
+        if self.periodic:  # a ring of strips; alone, a rank is its own neighbour on both sides
             self.left, self.right = (self.rank - 1) % self.size, (self.rank + 1) % self.size
         else:
             self.left = self.rank - 1 if self.rank > 0 else -1
@@ -144,22 +147,27 @@ class Domain:
         self._layout = (0, 0)
         # storage of the local particles and the work arrays of redistribute, reused every step
         self.store = ParticleStore()
-        self._keys = GrowingBuffers(2, np.int64)          # cell column and row of the particles to sort
+        self._keys = GrowingBuffers(2, np.int64)  # cell column and row of the particles to sort
         self._key_ids = GrowingBuffers(1, np.int64)
         self._order = GrowingBuffers(1, np.int64)
         self._sort_start = GrowingBuffers(1, np.int64)
         self._gather_scratch = GrowingBuffers(1, np.float64)
-        self._local_keys = GrowingBuffers(2, np.int64)    # the cell list of the local particles
+        self._local_keys = GrowingBuffers(2, np.int64)  # the cell list of the local particles
         self._local_start = GrowingBuffers(1, np.int64)
-        self._rows = GrowingBuffers(1, np.int64)           # leaving rows, then the rows that moved
+        self._rows = GrowingBuffers(1, np.int64)  # leaving rows, then the rows that moved
 
     def stats(self) -> dict:
         """This rank's decomposition counters, for the run log."""
-        return dict(columns=[int(self.edges[self.rank]), int(self.edges[self.rank + 1])] if self.edges is not None
-                    else None, halo=list(self.halo_sizes), migrated=self.migrated,
-                    rebalance_moved=self.rebalance_moved,
-                    migration_bytes=self.migration_bytes, halo_bytes=self.halo_bytes,
-                    halo_updates=self.halo_updates, rebalances=self.rebalances)
+        return dict(
+            columns=[int(self.edges[self.rank]), int(self.edges[self.rank + 1])] if self.edges is not None else None,
+            halo=list(self.halo_sizes),
+            migrated=self.migrated,
+            rebalance_moved=self.rebalance_moved,
+            migration_bytes=self.migration_bytes,
+            halo_bytes=self.halo_bytes,
+            halo_updates=self.halo_updates,
+            rebalances=self.rebalances,
+        )
 
     # --- ownership ----------------------------------------------------------------------
     def owner(self, column):
@@ -271,7 +279,7 @@ class Domain:
             for f in ALL_FIELDS:
                 dst = store.arrays[f][i0:i1]
                 src = owned[f]
-                if np.may_share_memory(src, dst):       # the usual case: owned is a view of the store
+                if np.may_share_memory(src, dst):  # the usual case: owned is a view of the store
                     tmp = scratch.view(src.dtype)[:n]
                     gather(src, second[f], order, tmp)
                     dst[:] = tmp
@@ -289,14 +297,15 @@ class Domain:
             unpack(left_halo, PERSISTENT, P, slice(0, i0))
             unpack(right_halo, PERSISTENT, P, slice(i1, total))
             self._place_images(P)
-            for f in DERIVED:    # zero until update_halo refreshes them
+            for f in DERIVED:  # zero until update_halo refreshes them
                 P[f][:i0] = 0
                 P[f][i1:] = 0
         for part, column in ((slice(0, i0), lo - 1), (slice(i1, total), hi)):
             if part.stop > part.start:
-                cell_coordinates(P["x"][part], P["y"][part], g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy,
-                                 nb_cx[part], nb_cy[part])
-                nb_cx[part] = column    # a halo is one column (virtual, -1 or ncx, across a periodic seam)
+                cell_coordinates(
+                    P["x"][part], P["y"][part], g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy, nb_cx[part], nb_cy[part]
+                )
+                nb_cx[part] = column  # a halo is one column (virtual, -1 or ncx, across a periodic seam)
         col_lo = lo - 1 if self.left >= 0 else lo
         col_hi = hi + 1 if self.right >= 0 else hi
         (cell_start,) = self._local_start.views((col_hi - col_lo) * ncy + 1)
@@ -311,8 +320,10 @@ class Domain:
         ref = arrays["id"]
         if owned["id"].ctypes.data != ref.ctypes.data + row * ref.itemsize:
             return False
-        return all(owned[f].base is a and owned[f].strides == a.strides and len(a) >= row + len(owned[f])
-                   for f, a in arrays.items())
+        return all(
+            owned[f].base is a and owned[f].strides == a.strides and len(a) >= row + len(owned[f])
+            for f, a in arrays.items()
+        )
 
     def _append_keys(self, n_src, cx_a, cy_a):
         """Keys of the owned particles (first n_src) followed by those of the arrivals."""
@@ -326,8 +337,10 @@ class Domain:
         width = len(PERSISTENT)
         if self.size == 1 and not self.periodic:
             return np.empty((0, width)), np.empty((0, width))
-        to_left, to_right = (pack_ordered(first, second, PERSISTENT, order[sl]) if dest >= 0 else None
-                             for sl, dest in ((send_left, self.left), (send_right, self.right)))
+        to_left, to_right = (
+            pack_ordered(first, second, PERSISTENT, order[sl]) if dest >= 0 else None
+            for sl, dest in ((send_left, self.left), (send_right, self.right))
+        )
         return self._swap_with_neighbours(to_left, to_right, width, tag=8)
 
     def _swap_with_neighbours(self, to_left, to_right, width, tag):
@@ -338,8 +351,11 @@ class Domain:
         if self.size == 1:
             empty = np.empty((0, width))
             return (to_right if to_right is not None else empty), (to_left if to_left is not None else empty)
-        sends = [(buf, dest, tag + k) for k, (buf, dest) in enumerate(((to_left, self.left), (to_right, self.right)))
-                 if buf is not None]
+        sends = [
+            (buf, dest, tag + k)
+            for k, (buf, dest) in enumerate(((to_left, self.left), (to_right, self.right)))
+            if buf is not None
+        ]
         self.halo_bytes += sum(buf.nbytes for buf, _, _ in sends)
         return self.comm.exchange(sends, [(self.left, tag + 1), (self.right, tag)], width)
 
@@ -352,7 +368,7 @@ class Domain:
         if self.rank == 0:
             P["x"][:i0] -= self.period
         if self.rank == self.size - 1:
-            P["x"][i1:i1 + n_right] += self.period
+            P["x"][i1 : i1 + n_right] += self.period
 
     def update_halo(self, P, fields):
         """Refresh exactly `fields` of the halo copies from their owners (positions unchanged)."""
@@ -362,8 +378,10 @@ class Domain:
         nl, nr = self.halo_sizes
         fields = tuple(fields)
         # owned -> local rows
-        to_left, to_right = (pack(P, fields, slice(sl.start + i0, sl.stop + i0)) if dest >= 0 else None
-                             for sl, dest in ((self._send[0], self.left), (self._send[1], self.right)))
+        to_left, to_right = (
+            pack(P, fields, slice(sl.start + i0, sl.stop + i0)) if dest >= 0 else None
+            for sl, dest in ((self._send[0], self.left), (self._send[1], self.right))
+        )
         from_left, from_right = self._swap_with_neighbours(to_left, to_right, len(fields), tag=10)
         if self.left >= 0:
             unpack(from_left, fields, P, slice(0, nl))

@@ -3,6 +3,7 @@
 The launcher must belong to the MPI that mpi4py was built against: $PSPH_MPIEXEC if set, else
 the `mpiexec` next to the Python executable (the PyPI mpich wheel puts it in the venv's bin).
 """
+
 import os
 import subprocess
 import sys
@@ -21,6 +22,7 @@ def mpiexec_path():
 def child_environment(extra=None) -> dict:
     """The environment of a re-launched job: one thread per rank, this psph first on the path."""
     import psph
+
     root = os.path.dirname(os.path.dirname(os.path.abspath(psph.__file__)))
     env = dict(os.environ, OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1", **(extra or {}))
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
@@ -31,8 +33,10 @@ def command(ranks: int, psph_args) -> list:
     """`mpiexec -n ranks python -m psph ARGS`; a PsphError if there is no matching mpiexec."""
     mpiexec = mpiexec_path()
     if mpiexec is None:
-        raise PsphError(f"--np {ranks}: no mpiexec next to {sys.executable} (and $PSPH_MPIEXEC not set); "
-                        f"run `mpiexec -n {ranks} python -m psph ...` yourself, or use --np 1")
+        raise PsphError(
+            f"--np {ranks}: no mpiexec next to {sys.executable} (and $PSPH_MPIEXEC not set); "
+            f"run `mpiexec -n {ranks} python -m psph ...` yourself, or use --np 1"
+        )
     return [mpiexec, "-n", str(ranks), sys.executable, "-m", "psph", *psph_args]
 
 

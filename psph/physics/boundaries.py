@@ -21,6 +21,7 @@ the normal momentum). Reversing it instead (specular) keeps kicking the particle
 compressed rows: in the coarse heated box that doubled the peak density error (0.27 against
 0.15 at 500 s).
 """
+
 import math
 
 from numba import njit
@@ -54,9 +55,14 @@ def _wall_pair(acc, li, j, d, r2, kp, data):
     kernel, h, sigma, support2, inv_h = kp
     law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy = data
     sw, sp, sv_x, sv_y, sT = acc
-    w = kernel_w(kernel, (r2 ** 0.5) * inv_h, sigma)
-    return (sw + w, sp + (p[j] + rho[j] * (gravity[0] * d[0] + gravity[1] * d[1])) * w, sv_x + vx[j] * w,
-            sv_y + vy[j] * w, sT + T[j] * w)
+    w = kernel_w(kernel, (r2**0.5) * inv_h, sigma)
+    return (
+        sw + w,
+        sp + (p[j] + rho[j] * (gravity[0] * d[0] + gravity[1] * d[1])) * w,
+        sv_x + vx[j] * w,
+        sv_y + vy[j] * w,
+        sT + T[j] * w,
+    )
 
 
 @pair_term
@@ -65,8 +71,8 @@ def _wall_finish(i, acc, data):
     sw, sp, sv_x, sv_y, sT = acc
     if sw > 0.0:
         p[i] = sp / sw
-        wall_vx[i] = -sv_x / sw if kind[i] != SLIP_Y else sv_x / sw     # a symmetry wall keeps the
-        wall_vy[i] = -sv_y / sw if kind[i] != SLIP_X else sv_y / sw     # tangential component
+        wall_vx[i] = -sv_x / sw if kind[i] != SLIP_Y else sv_x / sw  # a symmetry wall keeps the
+        wall_vy[i] = -sv_y / sw if kind[i] != SLIP_X else sv_y / sw  # tangential component
         rho[i] = density_of(law, par, p[i], rho0[i], sT / sw)
     else:
         p[i] = 0.0
@@ -77,12 +83,23 @@ def _wall_finish(i, acc, data):
     return 0.0
 
 
-_wall_condition = pair_loop("gather", "wall_pressure", __file__, ACTIVE=_is_boundary, ACCEPTS=_is_fluid,
-                            START=_wall_start, PAIR=_wall_pair, FINISH=_wall_finish)
+_wall_condition = pair_loop(
+    "gather",
+    "wall_pressure",
+    __file__,
+    ACTIVE=_is_boundary,
+    ACCEPTS=_is_fluid,
+    START=_wall_start,
+    PAIR=_wall_pair,
+    FINISH=_wall_finish,
+)
 
 
-WALL_CONDITION = Fields(order=("kind", "x", "y", "vx", "vy", "m", "n", "rho", "rho0", "T", "p", "wall_vx", "wall_vy"),
-                        writes=("p", "rho", "n", "wall_vx", "wall_vy"), halo=("p", "rho", "vx", "vy", "T"))
+WALL_CONDITION = Fields(
+    order=("kind", "x", "y", "vx", "vy", "m", "n", "rho", "rho0", "T", "p", "wall_vx", "wall_vy"),
+    writes=("p", "rho", "n", "wall_vx", "wall_vy"),
+    halo=("p", "rho", "vx", "vy", "T"),
+)
 
 
 @njit(cache=True)

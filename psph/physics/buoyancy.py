@@ -12,6 +12,7 @@ physics.gravity acts as well (the full Boussinesq force).
 
 The stage runs after the rates pass and adds the buoyancy to the owned fluid accelerations.
 """
+
 from numba import njit
 
 from psph.particles import FLUID

@@ -11,6 +11,7 @@ is a perfect reservoir: the pair conductivity is the limit 4 kappa_i, which puts
 temperature at the material's edge rather than on the first wall row half a spacing further
 out (first-order error otherwise). The neighbour loop lives in psph.physics.rates.
 """
+
 import math
 
 from numba import njit
@@ -23,7 +24,7 @@ def conduction_pair(F, r2, eta2, kappa_i, kappa_j, T_i, T_j, n_i, n_j):
     """m_i dU_i/dt contribution of neighbour j (exactly minus that of i on j)."""
     k_sum = kappa_i + kappa_j
     if k_sum == 0.0 or k_sum == math.inf:
-        if kappa_i == kappa_j:      # both adiabatic, or two reservoirs: nothing flows
+        if kappa_i == kappa_j:  # both adiabatic, or two reservoirs: nothing flows
             return 0.0
         k_ij = 4.0 * min(kappa_i, kappa_j)
     else:

@@ -1,4 +1,5 @@
 """Particle number density n_i = sum_j W_ij (Hu & Adams; Tartakovsky & Meakin), rho_i = m_i n_i."""
+
 from numba import njit
 
 from psph.particles import FLUID
@@ -12,14 +13,14 @@ from psph.sph.pairs import pair_loop, pair_term
 @pair_term
 def _summation_start(i, owned, kp, data):
     kernel, h, sigma, support2, inv_h = kp
-    n, = data
+    (n,) = data
     return n[i] + kernel_w(kernel, 0.0, sigma) if owned else 0.0
 
 
 @pair_term
 def _summation_pair(li, j, d, r2, kp, data):
     kernel, h, sigma, support2, inv_h = kp
-    return kernel_w(kernel, (r2 ** 0.5) * inv_h, sigma)
+    return kernel_w(kernel, (r2**0.5) * inv_h, sigma)
 
 
 @pair_term
@@ -29,19 +30,26 @@ def _summation_add_i(acc, w):
 
 @pair_term
 def _summation_add_j(j, w, data):
-    n, = data
+    (n,) = data
     n[j] += w
 
 
 @pair_term
 def _summation_finish(i, total, data):
-    n, = data
+    (n,) = data
     n[i] = total
 
 
-_summation = pair_loop("each_pair_once", "number_density", __file__, START=_summation_start,
-                       PAIR=_summation_pair, ADD_I=_summation_add_i, ADD_J=_summation_add_j,
-                       FINISH=_summation_finish)
+_summation = pair_loop(
+    "each_pair_once",
+    "number_density",
+    __file__,
+    START=_summation_start,
+    PAIR=_summation_pair,
+    ADD_I=_summation_add_i,
+    ADD_J=_summation_add_j,
+    FINISH=_summation_finish,
+)
 
 
 SUMMATION = Fields(order=("x", "y", "n"), writes=("n",), halo=("x", "y"))
@@ -87,7 +95,7 @@ def _rate_pair(total, li, j, d, r2, kp, data):
     kernel, h, sigma, support2, inv_h = kp
     diffusion, kind, vx, vy, n, dndt = data
     i = li
-    F = kernel_f(kernel, (r2 ** 0.5) * inv_h, sigma, h)
+    F = kernel_f(kernel, (r2**0.5) * inv_h, sigma, h)
     total += ((vx[i] - vx[j]) * d[0] + (vy[i] - vy[j]) * d[1]) * F
     if diffusion > 0.0:
         total += density_diffusion_pair(diffusion, F, n[i], n[j])
@@ -105,8 +113,17 @@ def _index(i, data):
     return i
 
 
-_rate = pair_loop("gather", "number_density_rate", __file__, ACTIVE=_is_fluid, SKIP=_rate_skip, LOAD=_index,
-                  START=_rate_start, PAIR=_rate_pair, FINISH=_rate_finish)
+_rate = pair_loop(
+    "gather",
+    "number_density_rate",
+    __file__,
+    ACTIVE=_is_fluid,
+    SKIP=_rate_skip,
+    LOAD=_index,
+    START=_rate_start,
+    PAIR=_rate_pair,
+    FINISH=_rate_finish,
+)
 
 
 CONTINUITY = Fields(order=("kind", "x", "y", "vx", "vy", "n", "dndt"), writes=("dndt",), halo=("x", "y", "vx", "vy"))

@@ -5,14 +5,15 @@ A kernel that works on particle arrays gets them as one tuple in the order of it
 halo from the same declaration, so the argument list, the halo refresh and the written fields cannot
 drift apart. (tests/test_code_rules.py checks each kernel unpacks its tuple in the declared order.)
 """
+
 from dataclasses import dataclass
 
 
 @dataclass(frozen=True)
 class Fields:
-    order: tuple            # the kernel's arrays, in the order it unpacks them
-    writes: tuple = ()      # what it changes (entries of owned particles)
-    halo: tuple = ()        # what it reads of halo particles (refreshed before it runs when stale)
+    order: tuple  # the kernel's arrays, in the order it unpacks them
+    writes: tuple = ()  # what it changes (entries of owned particles)
+    halo: tuple = ()  # what it reads of halo particles (refreshed before it runs when stale)
 
     def __post_init__(self):
         unknown = [f for f in self.writes + self.halo if f not in self.order]

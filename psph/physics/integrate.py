@@ -1,4 +1,5 @@
 """Leapfrog (kick-drift-kick) updates and the end-of-step sanity check, on owned particles."""
+
 import numpy as np
 from numba import njit
 
@@ -12,7 +13,7 @@ CAUSES = {
     3: "particle left the domain",
     4: "density outside the allowed band (checks.density_band)",
     5: "temperature far outside the range of the initial and boundary temperatures "
-       "(heat has no source here, so this is an unstable step: lower time.conduction)",
+    "(heat has no source here, so this is an unstable step: lower time.conduction)",
 }
 
 

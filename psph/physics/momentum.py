@@ -11,6 +11,7 @@ their extrapolated pressure and their no-slip velocity (wall_vx, wall_vy) instea
 (zero) velocity.
 The neighbour loop that applies this pair term lives in psph.physics.rates.
 """
+
 from numba import njit
 
 from psph.particles import FLUID
@@ -39,4 +40,4 @@ def max_acceleration(i0, i1, kind, ax, ay):
             v = ax[i] * ax[i] + ay[i] * ay[i]
             if v > a2:
                 a2 = v
-    return a2 ** 0.5
+    return a2**0.5

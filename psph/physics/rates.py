@@ -8,6 +8,7 @@ antisymmetric in floating point (r_ji = -r_ij, v_ji = -v_ij, T_j - T_i = -(T_i -
 other factor is a symmetric product or sum), so the term of j on i is added to i and
 subtracted from j. Only material (fluid) particles receive rates; boundaries get 0.
 """
+
 from numba import njit
 
 from psph.particles import FLUID
@@ -16,6 +17,7 @@ from psph.physics.conduction import ETA2_OVER_H2, conduction_pair
 from psph.physics.momentum import momentum_pair
 from psph.sph.kernels import kernel_f
 from psph.sph.pairs import pair_loop, pair_term
+
 
 @njit(cache=True)
 def pair_inputs(count, kind, n, vx, vy, wall_vx, wall_vy, inv_n2, seen_vx, seen_vy):
@@ -55,13 +57,25 @@ def _pair(li, j, d, r2, kp, data):
     do_momentum, do_conduction, viscous_scale, eta2 = data[0]
     kind, seen_vx, seen_vy, inv_n2, n, p, mu, T, kappa, ax, ay, dUdt = data[1]
     vxi, vyi, inv_ni2, pi_term, mu_i, kappa_i, T_i, n_i = li
-    F = kernel_f(kernel, (r2 ** 0.5) * inv_h, sigma, h)
+    F = kernel_f(kernel, (r2**0.5) * inv_h, sigma, h)
     px = 0.0
     py = 0.0
     q = 0.0
     if do_momentum:
-        px, py = momentum_pair(F, d[0], d[1], pi_term, inv_ni2, p[j], inv_n2[j], viscous_scale, mu_i, mu[j],
-                               vxi - seen_vx[j], vyi - seen_vy[j])
+        px, py = momentum_pair(
+            F,
+            d[0],
+            d[1],
+            pi_term,
+            inv_ni2,
+            p[j],
+            inv_n2[j],
+            viscous_scale,
+            mu_i,
+            mu[j],
+            vxi - seen_vx[j],
+            vyi - seen_vy[j],
+        )
     if do_conduction:
         q = conduction_pair(F, r2, eta2, kappa_i, kappa[j], T_i, T[j], n_i, n[j])
     return px, py, q
@@ -94,14 +108,25 @@ def _finish(i, acc, data):
         dUdt[i] += acc[2]
 
 
-_pairs = pair_loop("each_pair_once", "interaction_rates", __file__, ACTIVE=_material, LOAD=_load, START=_start,
-                   PAIR=_pair, ADD_I=_add_i, ADD_J=_add_j, FINISH=_finish)
+_pairs = pair_loop(
+    "each_pair_once",
+    "interaction_rates",
+    __file__,
+    ACTIVE=_material,
+    LOAD=_load,
+    START=_start,
+    PAIR=_pair,
+    ADD_I=_add_i,
+    ADD_J=_add_j,
+    FINISH=_finish,
+)
 
 
-RATES = Fields(order=("kind", "x", "y", "vx", "vy", "wall_vx", "wall_vy", "m", "n", "p", "mu", "T", "kappa",
-                      "ax", "ay", "dUdt"),
-               writes=("ax", "ay", "dUdt"))
-MOMENTUM_HALO = ("p", "n", "vx", "vy", "wall_vx", "wall_vy")    # what each term reads of its neighbours
+RATES = Fields(
+    order=("kind", "x", "y", "vx", "vy", "wall_vx", "wall_vy", "m", "n", "p", "mu", "T", "kappa", "ax", "ay", "dUdt"),
+    writes=("ax", "ay", "dUdt"),
+)
+MOMENTUM_HALO = ("p", "n", "vx", "vy", "wall_vx", "wall_vy")  # what each term reads of its neighbours
 CONDUCTION_HALO = ("T", "n")
 
 

@@ -18,6 +18,7 @@
    stiffness now scales with p - p_h (~dynamic and thermal pressures) instead of p.
 All kernels are per particle (owned range only), so they split over ranks bit for bit.
 """
+
 from numba import njit
 
 from psph.particles import FLUID

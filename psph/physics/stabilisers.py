@@ -29,6 +29,7 @@ density the shifted particles' n goes stale; the tension tank blew up with every
 No free-surface treatment: at a free surface grad C would push surface particles out of the
 fluid; the closed tanks this is for have none.
 """
+
 import numpy as np
 from numba import njit
 
@@ -37,8 +38,8 @@ from psph.physics.fields import Fields
 from psph.sph.kernels import kernel_f, kernel_w
 from psph.sph.pairs import largest_of, pair_loop, pair_term
 
-ANTI_CLUMPING = 0.0      # R of Lind et al. (2012), who use 0.2 (see above)
-MAX_SHIFT = 0.05         # cap of one shift, in units of dx
+ANTI_CLUMPING = 0.0  # R of Lind et al. (2012), who use 0.2 (see above)
+MAX_SHIFT = 0.05  # cap of one shift, in units of dx
 
 
 @njit(cache=True)
@@ -63,7 +64,7 @@ def _shift_start(i, owned, kp, data):
 def _shift_pair(acc, li, j, d, r2, kp, data):
     kernel, h, sigma, support2, inv_h = kp
     coefficient, anti_clumping, inv_w_dx, max_shift, region, x0, kind, x, y, m, n, rho0, sx, sy = data
-    q = (r2 ** 0.5) * inv_h
+    q = (r2**0.5) * inv_h
     F = kernel_f(kernel, q, sigma, h)
     ratio = kernel_w(kernel, q, sigma) * inv_w_dx
     ratio2 = ratio * ratio
@@ -96,8 +97,16 @@ def _shift_finish(i, acc, data):
     return length
 
 
-_shifts = pair_loop("gather", "shift_positions", __file__, ACTIVE=_is_fluid, START=_shift_start, PAIR=_shift_pair,
-                    FINISH=_shift_finish, REDUCE=largest_of)
+_shifts = pair_loop(
+    "gather",
+    "shift_positions",
+    __file__,
+    ACTIVE=_is_fluid,
+    START=_shift_start,
+    PAIR=_shift_pair,
+    FINISH=_shift_finish,
+    REDUCE=largest_of,
+)
 
 
 SHIFTING = Fields(order=("kind", "x", "y", "m", "n", "rho0"), writes=("x", "y"), halo=("x", "y", "n"))
@@ -114,8 +123,14 @@ def shift_positions(i0, i1, nb, kp, shifting, fields):
     count = i1 - i0
     sx = np.zeros(count)
     sy = np.zeros(count)
-    largest = _shifts(i0, i1, nb, kp, (x, y), (coefficient, anti_clumping, 1.0 / w_dx, max_shift, region, i0, kind,
-                                               x, y, m, n, rho0, sx, sy))
+    largest = _shifts(
+        i0,
+        i1,
+        nb,
+        kp,
+        (x, y),
+        (coefficient, anti_clumping, 1.0 / w_dx, max_shift, region, i0, kind, x, y, m, n, rho0, sx, sy),
+    )
     for i in range(i0, i1):
         k = i - i0
         x[i] += sx[k]

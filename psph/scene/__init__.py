@@ -5,6 +5,7 @@
     list_builtin() -> [(name, description)], builtin_path(name) -> Path
 See schema.py for the structure of the validated dict, tomlio.dumps to write it back.
 """
+
 from __future__ import annotations
 
 import copy
@@ -20,8 +21,8 @@ __all__ = ["load_scene", "apply_overrides", "list_builtin", "builtin_path", "val
 
 BUILTIN_DIR = Path(__file__).parent / "builtin"
 _SEGMENT = re.compile(r"^([A-Za-z0-9_-]+)((?:\[\d+\])*)$")
-MAX_SCENE_BYTES = 1 << 20   # a scene is a page of settings; anything larger is not one
-MAX_DEPTH = 16              # tables and arrays nest at most 3 deep in a scene; refuse absurd nesting
+MAX_SCENE_BYTES = 1 << 20  # a scene is a page of settings; anything larger is not one
+MAX_DEPTH = 16  # tables and arrays nest at most 3 deep in a scene; refuse absurd nesting
 
 
 def _builtin_names() -> list[str]:
@@ -114,9 +115,13 @@ def load_raw(name_or_path: str) -> tuple[dict, str]:
     except SceneError:
         path = Path(name_or_path)
         if not path.is_file():
-            raise SceneError("", (
-                f"scene {name_or_path!r}: no such built-in scene or file; built-in scenes are: "
-                f"{', '.join(_builtin_names())} (see `python -m psph list`)")) from None
+            raise SceneError(
+                "",
+                (
+                    f"scene {name_or_path!r}: no such built-in scene or file; built-in scenes are: "
+                    f"{', '.join(_builtin_names())} (see `python -m psph list`)"
+                ),
+            ) from None
     try:
         with open(path, "rb") as f:
             data = f.read(MAX_SCENE_BYTES + 1)
@@ -130,8 +135,9 @@ def load_raw(name_or_path: str) -> tuple[dict, str]:
     except tomllib.TOMLDecodeError as e:
         raise SceneError("", f"{path}: invalid TOML: {e}") from None
     except RecursionError:
-        raise SceneError("", f"{path}: tables or arrays nested too deeply (a scene nests at most "
-                         f"{MAX_DEPTH} levels)") from None
+        raise SceneError(
+            "", f"{path}: tables or arrays nested too deeply (a scene nests at most {MAX_DEPTH} levels)"
+        ) from None
     except UnicodeDecodeError:
         raise SceneError("", f"{path}: invalid TOML: the file is not UTF-8 text") from None
     except OSError as e:
@@ -144,8 +150,9 @@ def check_depth(value, where: str) -> None:
     while stack:
         node, depth = stack.pop()
         if depth > MAX_DEPTH:
-            raise SceneError("", f"{where}: tables or arrays nested more than {MAX_DEPTH} levels deep; "
-                             "a scene nests at most 3")
+            raise SceneError(
+                "", f"{where}: tables or arrays nested more than {MAX_DEPTH} levels deep; a scene nests at most 3"
+            )
         children = node.values() if isinstance(node, dict) else node if isinstance(node, list) else ()
         stack.extend((c, depth + 1) for c in children if isinstance(c, (dict, list)))
 
@@ -188,8 +195,7 @@ def switch_variants(raw: dict, scene: dict, items, notes=None) -> dict:
         if old == new or old not in variants or new not in variants:
             continue
         prefix = key.rpartition(".")[0]
-        dropped = [k for k in variants[old] if k not in variants[new] and k in node
-                   and f"{prefix}.{k}" not in explicit]
+        dropped = [k for k in variants[old] if k not in variants[new] and k in node and f"{prefix}.{k}" not in explicit]
         for k in dropped:
             del node[k]
         said = [f"{key} = {new!r} (was {old!r})"]
@@ -205,20 +211,29 @@ def switch_variants(raw: dict, scene: dict, items, notes=None) -> dict:
 def _fill_law(raw, scene, items, eos_table, old, new) -> list:
     """Parameters the new law needs and lacks, from compare-eos's equivalence; notes on them."""
     from psph.studies.compare import LAW_KEYS, law_parameters
+
     if old not in LAW_KEYS or new not in LAW_KEYS:
         return []
     base = dict(scene, eos=copy.deepcopy(raw.get("eos", {})))
     try:
         table = law_parameters(validate(base), {k: v for k, v in eos_table.items() if k != "law"}, [new])[new]
     except (SceneError, TypeError, ValueError, KeyError):
-        return []   # validation of the switched scene reports what is wrong
+        return []  # validation of the switched scene reports what is wrong
     said = []
     for k, v in table.items():
         if k not in eos_table:
             eos_table[k] = v
             said.append(f"eos.{k} = {v:.6g}")
-    return [("set " + ", ".join(said) + " (as compare-eos chooses them: c0 is the previous law's sound speed "
-             "at initial.T; give --set eos.KEY=... to choose)")] if said else []
+    return (
+        [
+            (
+                "set " + ", ".join(said) + " (as compare-eos chooses them: c0 is the previous law's sound speed "
+                "at initial.T; give --set eos.KEY=... to choose)"
+            )
+        ]
+        if said
+        else []
+    )
 
 
 def load_scene(name_or_path: str, overrides=(), notes=None) -> dict:

@@ -10,6 +10,7 @@ The figures are the README's measurements (Performance): ~290 B per particle ove
 baseline of interpreter, NumPy, Numba and MPI; 3.74e6 particle-steps/s per core (heated box, 40 000
 particles). The wall time is an estimate from that rate, not a promise.
 """
+
 from __future__ import annotations
 
 import math
@@ -19,10 +20,10 @@ import numpy as np
 
 from psph.errors import SceneError
 
-BYTES_PER_PARTICLE = 300           # measured 273-295 B over the baseline (README, Performance)
-BASELINE_BYTES_PER_RANK = 200e6    # measured 176-197 MB per rank
+BYTES_PER_PARTICLE = 300  # measured 273-295 B over the baseline (README, Performance)
+BASELINE_BYTES_PER_RANK = 200e6  # measured 176-197 MB per rank
 PARTICLE_STEPS_PER_SECOND = 3.74e6  # per core, measured (README, Performance)
-MAX_STEPS = 10**9                  # a run that needs more cannot finish: refused
+MAX_STEPS = 10**9  # a run that needs more cannot finish: refused
 WARN_STEPS = 10**7
 WARN_OUTPUT_BYTES = 10e9
 WARN_WALL_SECONDS = 24 * 3600.0
@@ -36,6 +37,7 @@ def estimate_particles(scene) -> dict:
     """{'fluid', 'wall', 'body', 'total'}: the layout's counts from numbers only (walls exact; bodies and
     the fluid they displace from their areas). Cheap at any size, so it can refuse 10^10 particles."""
     from psph.scene.layout import NO_WALL_PARTICLES, wall_layers
+
     dx = float(scene["particles"]["dx"])
     Lx, Ly = scene["domain"]["size"]
     nx, ny, L = _nearest(Lx, dx), _nearest(Ly, dx), wall_layers(scene)
@@ -47,7 +49,7 @@ def estimate_particles(scene) -> dict:
     for b in scene.get("bodies", []):
         R = float(b["radius"])
         inner = max(0.0, R - L * dx)
-        disc += math.pi * R * R / (dx * dx)       # the layout removes the disc from the fluid lattice
+        disc += math.pi * R * R / (dx * dx)  # the layout removes the disc from the fluid lattice
         body += int(math.ceil(math.pi * (R * R - inner * inner) / (dx * dx)))
     fluid = max(0, int(round(nx * ny - disc)))
     return dict(fluid=fluid, wall=wall, body=body, total=fluid + wall + body)
@@ -84,16 +86,20 @@ def check_memory(scene, ranks: int = 1) -> dict:
     total, available = machine_memory()
     if need > available:
         field = "walls.layers" if counts["wall"] > counts["fluid"] and scene["walls"]["layers"] else "particles.dx"
-        raise SceneError(field, (
-            f"the scene would have about {counts['total']:.3g} particles ({counts['fluid']:.3g} fluid, "
-            f"{counts['wall']:.3g} wall, {counts['body']:.3g} body), needing about {_gb(need)} of memory "
-            f"(~{BYTES_PER_PARTICLE} B per particle + {BASELINE_BYTES_PER_RANK / 1e6:.0f} MB per rank); "
-            f"this machine has {_gb(total)} ({_gb(available)} available): use a larger particles.dx"
-            + (" or fewer walls.layers" if field == "walls.layers" else "")))
+        raise SceneError(
+            field,
+            (
+                f"the scene would have about {counts['total']:.3g} particles ({counts['fluid']:.3g} fluid, "
+                f"{counts['wall']:.3g} wall, {counts['body']:.3g} body), needing about {_gb(need)} of memory "
+                f"(~{BYTES_PER_PARTICLE} B per particle + {BASELINE_BYTES_PER_RANK / 1e6:.0f} MB per rank); "
+                f"this machine has {_gb(total)} ({_gb(available)} available): use a larger particles.dx"
+                + (" or fewer walls.layers" if field == "walls.layers" else "")
+            ),
+        )
     return counts
 
 
-BLOCK_POINTS = 4_000_000   # lattice points per block when scanning the lattice (bounded memory)
+BLOCK_POINTS = 4_000_000  # lattice points per block when scanning the lattice (bounded memory)
 
 
 def _lattice_rows(scene, dx):
@@ -112,6 +118,7 @@ def check_geometry(scene) -> list:
     small to hold a lattice particle, or overlapping another body is an error (SceneError naming it);
     a region that covers no particle is a warning (returned)."""
     from psph.scene.layout import region_mask, wall_layers
+
     dx = float(scene["particles"]["dx"])
     Lx, Ly = (_nearest(L, dx) * dx for L in scene["domain"]["size"])
     L = wall_layers(scene)
@@ -119,9 +126,13 @@ def check_geometry(scene) -> list:
     for i, b in enumerate(bodies):
         (cx, cy), R = b["center"], float(b["radius"])
         if cx + R <= 0 or cx - R >= Lx or cy + R <= 0 or cy - R >= Ly:
-            raise SceneError(f"bodies[{i}].center", (
-                f"the body (centre {b['center']!r}, radius {R:g} m) lies outside the material region "
-                f"[0, {Lx:g}] x [0, {Ly:g}] m; move it inside domain.size"))
+            raise SceneError(
+                f"bodies[{i}].center",
+                (
+                    f"the body (centre {b['center']!r}, radius {R:g} m) lies outside the material region "
+                    f"[0, {Lx:g}] x [0, {Ly:g}] m; move it inside domain.size"
+                ),
+            )
         # lattice points of the body's shell R - layers dx <= r < R (the layout's rule)
         i0, i1 = max(0, int((cx - R) / dx) - 1), int((cx + R) / dx) + 2
         j0, j1 = max(0, int((cy - R) / dx) - 1), int((cy + R) / dx) + 2
@@ -130,15 +141,23 @@ def check_geometry(scene) -> list:
             r = np.hypot(x - cx, y - cy)
             inside = (x < Lx) & (y < Ly)
             if not np.any(inside & (r < R) & (r >= R - L * dx)):
-                raise SceneError(f"bodies[{i}].radius", (
-                    f"{R:g} m: the body holds no particle of the lattice (dx = {dx:g} m); make it larger "
-                    "or particles.dx smaller"))
+                raise SceneError(
+                    f"bodies[{i}].radius",
+                    (
+                        f"{R:g} m: the body holds no particle of the lattice (dx = {dx:g} m); make it larger "
+                        "or particles.dx smaller"
+                    ),
+                )
         for k in range(i):
             (ox, oy), oR = bodies[k]["center"], float(bodies[k]["radius"])
             if math.hypot(cx - ox, cy - oy) < R + oR:
-                raise SceneError(f"bodies[{i}].center", (
-                    f"the body overlaps bodies[{k}] (centres {math.hypot(cx - ox, cy - oy):g} m apart, radii "
-                    f"{R:g} + {oR:g} m); move them apart or merge them"))
+                raise SceneError(
+                    f"bodies[{i}].center",
+                    (
+                        f"the body overlaps bodies[{k}] (centres {math.hypot(cx - ox, cy - oy):g} m apart, radii "
+                        f"{R:g} + {oR:g} m); move them apart or merge them"
+                    ),
+                )
     regions = scene["initial"]["regions"]
     covered = [0] * len(regions)
     if regions:
@@ -148,8 +167,12 @@ def check_geometry(scene) -> list:
                     covered[k] = int(np.any(region_mask(region, x, y)))
             if all(covered):
                 break
-    return [f"initial.regions[{k}]: covers no particle of the lattice (dx = {dx:g} m) inside [0, {Lx:g}] x "
-            f"[0, {Ly:g}] m; it has no effect" for k, c in enumerate(covered) if not c]
+    return [
+        f"initial.regions[{k}]: covers no particle of the lattice (dx = {dx:g} m) inside [0, {Lx:g}] x "
+        f"[0, {Ly:g}] m; it has no effect"
+        for k, c in enumerate(covered)
+        if not c
+    ]
 
 
 # The inputs each limit is made of, for an error that names the one to change.
@@ -162,9 +185,18 @@ LIMIT_INPUTS = {
 
 
 # Typical sizes of the inputs (SI): the one furthest from its typical size is named as the cause.
-TYPICAL = {"material.mu": 1e-3, "material.rho0": 1e3, "material.cp": 1e3, "material.kappa": 1.0,
-           "eos.c0": 10.0, "eos.c0_sq": 0.1, "eos.gamma": 3.0, "initial.T": 50.0, "physics.gravity": 10.0,
-           "particles.dx": 1e-2}
+TYPICAL = {
+    "material.mu": 1e-3,
+    "material.rho0": 1e3,
+    "material.cp": 1e3,
+    "material.kappa": 1.0,
+    "eos.c0": 10.0,
+    "eos.c0_sq": 0.1,
+    "eos.gamma": 3.0,
+    "initial.T": 50.0,
+    "physics.gravity": 10.0,
+    "particles.dx": 1e-2,
+}
 
 
 def _value_at(scene, path):
@@ -199,9 +231,13 @@ def check_limits(scene, limits: dict) -> None:
     from the scene overflowed or underflowed: SceneError naming the input that sets that limit."""
     for name, value in limits.items():
         if not value > 0:
-            raise SceneError(limit_field(scene, name), (
-                f"the {name} time-step limit comes out as {value:g} s (a derived quantity overflows or "
-                f"underflows); it is {_set_by(scene, name)}: use values of a physical size"))
+            raise SceneError(
+                limit_field(scene, name),
+                (
+                    f"the {name} time-step limit comes out as {value:g} s (a derived quantity overflows or "
+                    f"underflows); it is {_set_by(scene, name)}: use values of a physical size"
+                ),
+            )
 
 
 def output_count(scene) -> int:
@@ -224,19 +260,27 @@ def check_steps(scene, dt: float, binding: str) -> int:
     if scene["time"]["max_steps"]:
         return min(step_count(scene, dt), scene["time"]["max_steps"])
     if output_count(scene) > MAX_STEPS:
-        raise SceneError("time.output_interval", (
-            f"{scene['time']['output_interval']:g} s gives {output_count(scene):.3g} outputs to time.end = "
-            f"{scene['time']['end']:g} s, a step and a snapshot each: more than {MAX_STEPS:.0e}; use a longer "
-            "time.output_interval"))
+        raise SceneError(
+            "time.output_interval",
+            (
+                f"{scene['time']['output_interval']:g} s gives {output_count(scene):.3g} outputs to time.end = "
+                f"{scene['time']['end']:g} s, a step and a snapshot each: more than {MAX_STEPS:.0e}; use a longer "
+                "time.output_interval"
+            ),
+        )
     steps = step_count(scene, dt)
     fixed = float(scene["time"].get("dt", 0.0) or 0.0) > 0
     field = "time.dt" if fixed else limit_field(scene, binding)
     if not steps <= MAX_STEPS:
         why = "the fixed time.dt" if fixed else f"the {binding} limit, {_set_by(scene, binding)}"
-        raise SceneError(field, (
-            f"dt = {dt:.3g} s ({why}) needs {steps:.3g} steps to reach time.end = {scene['time']['end']:g} s, "
-            f"more than {MAX_STEPS:.0e}: the run could never finish; use a larger time step, a coarser "
-            "particles.dx or a shorter time.end"))
+        raise SceneError(
+            field,
+            (
+                f"dt = {dt:.3g} s ({why}) needs {steps:.3g} steps to reach time.end = {scene['time']['end']:g} s, "
+                f"more than {MAX_STEPS:.0e}: the run could never finish; use a larger time step, a coarser "
+                "particles.dx or a shorter time.end"
+            ),
+        )
     return steps
 
 
@@ -244,6 +288,7 @@ def snapshot_bytes_per_particle() -> int:
     """Bytes one particle adds to one snapshot: the H5Part datasets psph writes per step."""
     from psph.io.restart import RESTART_FIELDS
     from psph.particles import SNAPSHOT_FIELDS, dtype_of
+
     return sum(np.dtype(dtype_of(f)).itemsize for f in dict.fromkeys(SNAPSHOT_FIELDS + RESTART_FIELDS))
 
 
@@ -260,22 +305,23 @@ def run_cost(scene, dt: float, n_particles: int, ranks: int = 1) -> dict:
     wall = n_particles * steps / (PARTICLE_STEPS_PER_SECOND * ranks)
     warnings = []
     if t["output_interval"] < dt:
-        warnings.append(f"time.output_interval = {t['output_interval']:g} s is shorter than the step "
-                        f"({dt:.3g} s): a snapshot every step")
+        warnings.append(
+            f"time.output_interval = {t['output_interval']:g} s is shorter than the step "
+            f"({dt:.3g} s): a snapshot every step"
+        )
     if out_bytes > WARN_OUTPUT_BYTES:
         warnings.append(f"about {_gb(out_bytes)} of snapshots: raise time.output_interval")
     if steps > WARN_STEPS:
         warnings.append(f"{steps:.3g} steps: check time.end, particles.dx and the time-step constants")
     if wall > WARN_WALL_SECONDS:
         warnings.append(f"an estimated {wall / 3600:.3g} h of wall time on {ranks} rank(s)")
-    return dict(steps=steps, snapshots=snapshots_written, output_bytes=out_bytes, wall_seconds=wall,
-                warnings=warnings)
+    return dict(steps=steps, snapshots=snapshots_written, output_bytes=out_bytes, wall_seconds=wall, warnings=warnings)
 
 
 # ------------------------------------------------- stable diffusion constants (eqs. 3 and 4)
 
 DEFAULT_CONSTANTS = {"conduction": 0.25, "viscous": 0.125}
-SAFE_FRACTION = 0.9      # a default within this fraction of the limit is kept as it is
+SAFE_FRACTION = 0.9  # a default within this fraction of the limit is kept as it is
 FALLBACK_FRACTION = 0.7  # otherwise the default becomes this fraction of the limit
 
 
@@ -301,10 +347,12 @@ def stability_limit(scene, limit: str) -> float:
     scene's kernel, h/dx and boundaries, from the lattice operator's largest eigenvalue."""
     from psph.physics.conduction import ETA2_OVER_H2
     from psph.sph.kernels import KERNELS, lattice_diffusion_limit
+
     p = scene["particles"]
     eta2 = ETA2_OVER_H2 if limit == "conduction" else 0.0
-    return lattice_diffusion_limit(KERNELS[p["kernel"]], float(p["h_over_dx"]), eta2,
-                                   round(boundary_weight(scene, limit), 6))
+    return lattice_diffusion_limit(
+        KERNELS[p["kernel"]], float(p["h_over_dx"]), eta2, round(boundary_weight(scene, limit), 6)
+    )
 
 
 def stable_default(scene, limit: str) -> float:
@@ -321,9 +369,11 @@ def unstable_constants(scene) -> list:
     for limit in DEFAULT_CONSTANTS:
         value, bound = float(scene["time"][limit]), stability_limit(scene, limit)
         if value > bound:
-            out.append(f"time.{limit} = {value:g} is above {bound:.4g}, the stability limit of the "
-                       f"{'conduction (eq. 4)' if limit == 'conduction' else 'viscous (eq. 3)'} step for "
-                       f"the {scene['particles']['kernel']} kernel at h/dx = {scene['particles']['h_over_dx']:g} "
-                       f"with these boundaries: where this limit binds the run will blow up; use at most "
-                       f"{FALLBACK_FRACTION * bound:.3g}")
+            out.append(
+                f"time.{limit} = {value:g} is above {bound:.4g}, the stability limit of the "
+                f"{'conduction (eq. 4)' if limit == 'conduction' else 'viscous (eq. 3)'} step for "
+                f"the {scene['particles']['kernel']} kernel at h/dx = {scene['particles']['h_over_dx']:g} "
+                f"with these boundaries: where this limit binds the run will blow up; use at most "
+                f"{FALLBACK_FRACTION * bound:.3g}"
+            )
     return out

@@ -45,6 +45,7 @@ fluid, so relative to the buoyancy they grow as 1/expansion (0.05 was 2-3x worse
 0.2 is too strongly non-Boussinesq for the wall condition (particles cross the cold corner);
 compression 0.05 -> 0.02 cut the velocity errors by ~2 %, 0.01 gained nothing more.
 """
+
 from __future__ import annotations
 
 import copy
@@ -54,8 +55,8 @@ from ..errors import SceneError
 from .tomlio import value_text
 
 FLOW_DEFAULTS = {"prandtl": 0.71, "buoyancy": "expansion", "expansion": 0.1, "mach": 0.1, "compression": 0.02}
-HEAD_FRACTION = 0.6     # p_background = rho0 (HEAD_FRACTION w H + U^2)
-SPEED_FRACTION = 0.25   # estimated peak speed / free-fall speed sqrt(g beta dT L)
+HEAD_FRACTION = 0.6  # p_background = rho0 (HEAD_FRACTION w H + U^2)
+SPEED_FRACTION = 0.25  # estimated peak speed / free-fall speed sqrt(g beta dT L)
 PROPERTIES = ("rho0", "mu", "cp", "kappa")
 
 
@@ -68,7 +69,7 @@ def flow_quantities(flow: dict, domain: dict, material: dict, walls: dict, hydro
     Ra, Pr, expansion = float(flow["rayleigh"]), float(flow["prandtl"]), float(flow["expansion"])
     alpha = kappa / (rho0 * cp)
     nu = Pr * alpha
-    buoyancy = Ra * nu * alpha / L**3          # g beta dT
+    buoyancy = Ra * nu * alpha / L**3  # g beta dT
     beta = expansion / dT
     g = buoyancy / expansion
     speed = SPEED_FRACTION * math.sqrt(buoyancy * L)
@@ -76,16 +77,38 @@ def flow_quantities(flow: dict, domain: dict, material: dict, walls: dict, hydro
     c0_mach = speed / float(flow["mach"])
     c0_compression = math.sqrt(weight * H / float(flow["compression"]))
     c0 = float(flow["c0"]) if flow.get("c0") is not None else max(c0_mach, c0_compression)
-    return dict(L=L, H=H, dT=dT, T0=0.5 * (T_left + T_right), T_hot=max(T_left, T_right),
-                T_cold=min(T_left, T_right), hot_side="left" if T_left > T_right else "right",
-                rho0=rho0, alpha=alpha, nu=nu, mu=rho0 * nu, Ra=Ra, Pr=Pr, beta=beta, g=g,
-                buoyancy=buoyancy, speed=speed, weight=weight, c0=c0, mach=speed / c0,
-                compression=weight * H / c0**2, p_background=rho0 * (HEAD_FRACTION * weight * H + speed**2),
-                velocity_unit=alpha / L, time_unit=L * L / alpha, variant=flow["buoyancy"])
+    return dict(
+        L=L,
+        H=H,
+        dT=dT,
+        T0=0.5 * (T_left + T_right),
+        T_hot=max(T_left, T_right),
+        T_cold=min(T_left, T_right),
+        hot_side="left" if T_left > T_right else "right",
+        rho0=rho0,
+        alpha=alpha,
+        nu=nu,
+        mu=rho0 * nu,
+        Ra=Ra,
+        Pr=Pr,
+        beta=beta,
+        g=g,
+        buoyancy=buoyancy,
+        speed=speed,
+        weight=weight,
+        c0=c0,
+        mach=speed / c0,
+        compression=weight * H / c0**2,
+        p_background=rho0 * (HEAD_FRACTION * weight * H + speed**2),
+        velocity_unit=alpha / L,
+        time_unit=L * L / alpha,
+        variant=flow["buoyancy"],
+    )
 
 
 def _validated_inputs(raw: dict):
-    from .schema import SCHEMA, _check_scalar, _table   # the schema calls this module: import late
+    from .schema import SCHEMA, _check_scalar, _table  # the schema calls this module: import late
+
     fields = SCHEMA["fields"]
     flow = _table(fields["flow"], raw.get("flow") or {}, "flow")
     if flow["rayleigh"] is None:
@@ -95,20 +118,28 @@ def _validated_inputs(raw: dict):
     for side in ("left", "right"):
         spec = tables["walls"][side]
         if spec["type"] != "fixed":
-            raise SceneError(f"walls.{side}.type", (
-                "the [flow] derivation (flow.rayleigh) needs fixed-temperature side walls (a hot and a cold "
-                f"one); set walls.{side} = {{ type = \"fixed\", T = ... }} or remove flow.rayleigh"))
+            raise SceneError(
+                f"walls.{side}.type",
+                (
+                    "the [flow] derivation (flow.rayleigh) needs fixed-temperature side walls (a hot and a cold "
+                    f'one); set walls.{side} = {{ type = "fixed", T = ... }} or remove flow.rayleigh'
+                ),
+            )
     if tables["walls"]["left"]["T"] == tables["walls"]["right"]["T"]:
-        raise SceneError("walls.right.T", "the [flow] derivation needs different side-wall temperatures "
-                         "(dT = |walls.left.T - walls.right.T| > 0)")
+        raise SceneError(
+            "walls.right.T",
+            "the [flow] derivation needs different side-wall temperatures (dT = |walls.left.T - walls.right.T| > 0)",
+        )
     if tables["material"]["kappa"] <= 0:
         raise SceneError("material.kappa", "must be > 0 for a Rayleigh number (alpha = kappa / (rho0 cp))")
     regions = (raw.get("initial") or {}).get("regions") or []
     for i, region in enumerate(regions if isinstance(regions, list) else []):
         for key in PROPERTIES:
             if isinstance(region, dict) and region.get(key) is not None:
-                raise SceneError(f"initial.regions[{i}].{key}", (
-                    "the [flow] derivation assumes one uniform fluid; remove the override"))
+                raise SceneError(
+                    f"initial.regions[{i}].{key}",
+                    ("the [flow] derivation assumes one uniform fluid; remove the override"),
+                )
     bous = (raw.get("physics") or {}).get("boussinesq") or {}
     hydro = bous.get("hydrostatic") if isinstance(bous, dict) else None
     spec = fields["physics"]["fields"]["boussinesq"]["fields"]["hydrostatic"]
@@ -141,10 +172,14 @@ def _put(root: dict, dotted: str, value, why: str) -> None:
     node = _node(root, parents)
     given = node.get(key)
     if given is not None and not _same(given, value):
-        raise SceneError(dotted, (
-            f"the [flow] table derives this as {value_text(value)} ({why}), but the scene sets "
-            f"{value_text(given) if isinstance(given, (int, float, str, list)) else repr(given)}; "
-            f"remove {dotted} (or remove flow.rayleigh to set it by hand)"))
+        raise SceneError(
+            dotted,
+            (
+                f"the [flow] table derives this as {value_text(value)} ({why}), but the scene sets "
+                f"{value_text(given) if isinstance(given, (int, float, str, list)) else repr(given)}; "
+                f"remove {dotted} (or remove flow.rayleigh to set it by hand)"
+            ),
+        )
     node[key] = value
 
 
@@ -156,8 +191,11 @@ def derive_flow(raw: dict) -> dict:
     flow, tables, hydrostatic = inputs
     q = flow_quantities(flow, tables["domain"], tables["material"], tables["walls"], hydrostatic)
     out = copy.deepcopy(raw)
-    out["flow"] = {k: flow[k] for k in ("rayleigh", "prandtl", "buoyancy", "expansion", "mach", "compression", "c0")
-                   if flow[k] is not None}
+    out["flow"] = {
+        k: flow[k]
+        for k in ("rayleigh", "prandtl", "buoyancy", "expansion", "mach", "compression", "c0")
+        if flow[k] is not None
+    }
     from_pr = "flow.prandtl: nu = Pr alpha"
     _put(out, "material.mu", q["mu"], from_pr)
     _put(out, "physics.gravity", [0.0, -q["g"]], "g = Ra nu alpha / (beta dT L^3), beta dT = flow.expansion")
@@ -170,17 +208,33 @@ def derive_flow(raw: dict) -> dict:
         _put(out, "physics.boussinesq.beta", q["beta"], "beta = flow.expansion / dT")
         _put(out, "physics.boussinesq.T0", q["T0"], "the mean of the side-wall temperatures")
     physics = _node(out, ["physics"])
-    if physics.get("hydrostatic_reference") is None:     # a numerical default, not a derived value
+    if physics.get("hydrostatic_reference") is None:  # a numerical default, not a derived value
         physics["hydrostatic_reference"] = q["variant"] == "expansion"
     given = out.get("eos") if isinstance(out.get("eos"), dict) else {}
     for key, value in given.items():
         if value is not None and key not in eos:
-            raise SceneError(f"eos.{key}", (f"not used by the law {eos['law']!r} that the [flow] table derives "
-                                            f"(flow.buoyancy = {q['variant']!r}); remove it"))
+            raise SceneError(
+                f"eos.{key}",
+                (
+                    f"not used by the law {eos['law']!r} that the [flow] table derives "
+                    f"(flow.buoyancy = {q['variant']!r}); remove it"
+                ),
+            )
     for key, value in eos.items():
-        _put(out, f"eos.{key}", value, "flow.buoyancy" if key == "law" else
-             c0_why if key == "c0" else "rho0 (0.6 w H + U^2)" if key == "p_background" else
-             "flow.expansion / dT" if key == "beta" else "the mean of the side-wall temperatures")
+        _put(
+            out,
+            f"eos.{key}",
+            value,
+            "flow.buoyancy"
+            if key == "law"
+            else c0_why
+            if key == "c0"
+            else "rho0 (0.6 w H + U^2)"
+            if key == "p_background"
+            else "flow.expansion / dT"
+            if key == "beta"
+            else "the mean of the side-wall temperatures",
+        )
     return out
 
 
@@ -190,5 +244,10 @@ def describe(scene: dict) -> dict | None:
     if flow.get("rayleigh") is None:
         return None
     flow = {**flow, **{k: v for k, v in FLOW_DEFAULTS.items() if flow.get(k) is None}}
-    return flow_quantities(flow, scene["domain"], scene["material"], scene["walls"],
-                           bool(scene["physics"]["boussinesq"].get("hydrostatic", False)))
+    return flow_quantities(
+        flow,
+        scene["domain"],
+        scene["material"],
+        scene["walls"],
+        bool(scene["physics"]["boussinesq"].get("hydrostatic", False)),
+    )

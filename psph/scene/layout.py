@@ -12,6 +12,7 @@ scene-wide facts the pipeline needs (counts, temperature range, largest conducti
 viscosity) are reduced group by group, and only the selected rows get their initial fields. No
 rank ever holds the whole scene at full size.
 """
+
 import math
 from dataclasses import dataclass
 
@@ -28,12 +29,13 @@ PROPERTIES = ("rho0", "mu", "cp", "kappa")
 @dataclass
 class Geometry:
     """Where the particles go, known before any particle exists (a rank needs it for its grid)."""
+
     dx: float
     h: float
     layers: int
-    nx: int                # lattice columns and rows of the material region
+    nx: int  # lattice columns and rows of the material region
     ny: int
-    n0: float              # lattice number density, mass = rho0 / n0
+    n0: float  # lattice number density, mass = rho0 / n0
     periodic_x: bool = False  # x is periodic with period nx dx (no left and right walls)
 
     @property
@@ -58,14 +60,14 @@ class Geometry:
 
 @dataclass
 class Layout(Geometry):
-    initial: Particles | None = None   # INITIAL_FIELDS of the selected particles, id order; None after release()
+    initial: Particles | None = None  # INITIAL_FIELDS of the selected particles, id order; None after release()
     # scene-wide facts over every particle, selected or not (the same on every rank)
-    counts: dict = None           # kind -> number of particles
-    T_range: tuple = (0.0, 0.0)   # (min, max) initial temperature
+    counts: dict = None  # kind -> number of particles
+    T_range: tuple = (0.0, 0.0)  # (min, max) initial temperature
     fluid_kappa_max: float = 0.0
     mu_max: float = 0.0
-    fluid_nu_max: float = 0.0     # largest mu / rho0 over the fluid
-    fluid_rho0: tuple = ()        # the distinct rest densities of the fluid
+    fluid_nu_max: float = 0.0  # largest mu / rho0 over the fluid
+    fluid_rho0: tuple = ()  # the distinct rest densities of the fluid
 
     @property
     def n_total(self) -> int:
@@ -140,18 +142,25 @@ def geometry(scene) -> Geometry:
     dx = float(p["dx"])
     Lx, Ly = scene["domain"]["size"]
     kernel = KERNELS[p["kernel"]]
-    return Geometry(dx, p["h_over_dx"] * dx, wall_layers(scene), max(1, int(round(Lx / dx))),
-                    max(1, int(round(Ly / dx))), lattice_number_density(kernel, p["h_over_dx"]) / dx**2,
-                    periodic_x(scene))
+    return Geometry(
+        dx,
+        p["h_over_dx"] * dx,
+        wall_layers(scene),
+        max(1, int(round(Lx / dx))),
+        max(1, int(round(Ly / dx))),
+        lattice_number_density(kernel, p["h_over_dx"]) / dx**2,
+        periodic_x(scene),
+    )
 
 
 @dataclass
 class _Group:
     """Particles of one kind and origin: positions, and how their initial fields follow from them."""
+
     kind: int
     x: np.ndarray
     y: np.ndarray
-    fields: object         # (x, y) -> (T, {property: values})
+    fields: object  # (x, y) -> (T, {property: values})
 
 
 def _groups(scene, geo) -> list:
@@ -219,7 +228,7 @@ def build_layout(scene, select=None) -> Layout:
     groups = _groups(scene, geo)
     counts = {k: 0 for k in (FLUID, WALL, BODY)}
     T_lo, T_hi, kappa_fluid, mu_max, nu_fluid, rho0_fluid = math.inf, -math.inf, 0.0, 0.0, 0.0, set()
-    for g in groups:    # the scene-wide facts, one group at a time
+    for g in groups:  # the scene-wide facts, one group at a time
         if len(g.x) == 0:
             continue
         counts[WALL if g.kind in SYMMETRY_WALLS else g.kind] += len(g.x)
@@ -252,8 +261,22 @@ def build_layout(scene, select=None) -> Layout:
         start += len(g.x)
     if total == 0:
         T_lo = T_hi = 0.0
-    return Layout(geo.dx, geo.h, geo.layers, geo.nx, geo.ny, geo.n0, geo.periodic_x, Particles(initial), counts,
-                  (T_lo, T_hi), kappa_fluid, mu_max, nu_fluid, tuple(sorted(rho0_fluid)))
+    return Layout(
+        geo.dx,
+        geo.h,
+        geo.layers,
+        geo.nx,
+        geo.ny,
+        geo.n0,
+        geo.periodic_x,
+        Particles(initial),
+        counts,
+        (T_lo, T_hi),
+        kappa_fluid,
+        mu_max,
+        nu_fluid,
+        tuple(sorted(rho0_fluid)),
+    )
 
 
 def _boundary_kappa(kappa):
@@ -263,8 +286,10 @@ def _boundary_kappa(kappa):
 
 def _uniform(mat, T, kappa):
     """Initial fields of a wall or body: temperature T, the material's rho0, mu, cp, conductivity kappa."""
+
     def fields(x, y):
         props = {k: np.full(x.shape, float(mat[k])) for k in ("rho0", "mu", "cp")}
         props["kappa"] = np.full(x.shape, kappa)
         return np.full(x.shape, float(T)), props
+
     return fields

@@ -17,6 +17,7 @@ A value of None in the input counts as absent, so validate(validate(x)) == valid
 With flow.rayleigh set, validate first derives material.mu, physics.gravity and [eos] (or
 physics.boussinesq) from the [flow] table (psph.scene.derive); the flow keys are None otherwise.
 """
+
 from __future__ import annotations
 
 import copy
@@ -38,153 +39,306 @@ MATERIAL = {
 
 # Region overrides: same bounds as [material], None = inherit.
 REGION_OVERRIDES = {
-    key: {**{k: v for k, v in spec.items() if k != "default"}, "optional": True,
-          "doc": spec["doc"] + " inside the region (default: inherit)"}
+    key: {
+        **{k: v for k, v in spec.items() if k != "default"},
+        "optional": True,
+        "doc": spec["doc"] + " inside the region (default: inherit)",
+    }
     for key, spec in MATERIAL.items()
 }
 
 POINT = "[x, y]"
-REGION = table({
-    "shape": field("str", "region shape"),
-    "lower": field("vec2", "box lower-left corner " + POINT, units="m"),
-    "upper": field("vec2", "box upper-right corner " + POINT, units="m"),
-    "center": field("vec2", "circle centre " + POINT, units="m"),
-    "radius": field("number", "circle radius", units="m", gt=0.0),
-    "point": field("vec2", "a point on the half-plane boundary", units="m"),
-    "normal": field("vec2", "half-plane normal; region is (r - point).normal > 0", nonzero=True),
-    "a": field("number", "sinusoid offset a in y = a + b sin(k x + phase)", units="m"),
-    "b": field("number", "sinusoid amplitude b", units="m"),
-    "k": field("number", "sinusoid wavenumber k", units="1/m"),
-    "phase": field("number", "sinusoid phase", units="rad"),
-    "side": field("str", "which side of the sinusoid is the region", choices=("below", "above")),
-    "T": temperature("initial temperature inside the region"),
-    **REGION_OVERRIDES,
-}, "initial-condition region, applied in order (later wins)", select="shape", variants={
-    "box": {"lower": REQUIRED, "upper": REQUIRED},
-    "circle": {"center": REQUIRED, "radius": REQUIRED},
-    "half-plane": {"point": REQUIRED, "normal": REQUIRED},
-    "sinusoid": {"a": REQUIRED, "b": REQUIRED, "k": REQUIRED, "phase": 0.0, "side": REQUIRED},
-}, type_="tables")
+REGION = table(
+    {
+        "shape": field("str", "region shape"),
+        "lower": field("vec2", "box lower-left corner " + POINT, units="m"),
+        "upper": field("vec2", "box upper-right corner " + POINT, units="m"),
+        "center": field("vec2", "circle centre " + POINT, units="m"),
+        "radius": field("number", "circle radius", units="m", gt=0.0),
+        "point": field("vec2", "a point on the half-plane boundary", units="m"),
+        "normal": field("vec2", "half-plane normal; region is (r - point).normal > 0", nonzero=True),
+        "a": field("number", "sinusoid offset a in y = a + b sin(k x + phase)", units="m"),
+        "b": field("number", "sinusoid amplitude b", units="m"),
+        "k": field("number", "sinusoid wavenumber k", units="1/m"),
+        "phase": field("number", "sinusoid phase", units="rad"),
+        "side": field("str", "which side of the sinusoid is the region", choices=("below", "above")),
+        "T": temperature("initial temperature inside the region"),
+        **REGION_OVERRIDES,
+    },
+    "initial-condition region, applied in order (later wins)",
+    select="shape",
+    variants={
+        "box": {"lower": REQUIRED, "upper": REQUIRED},
+        "circle": {"center": REQUIRED, "radius": REQUIRED},
+        "half-plane": {"point": REQUIRED, "normal": REQUIRED},
+        "sinusoid": {"a": REQUIRED, "b": REQUIRED, "k": REQUIRED, "phase": 0.0, "side": REQUIRED},
+    },
+    type_="tables",
+)
 
 # No kappa on a fixed-temperature boundary means a perfect reservoir: it holds its T at the
 # material's edge (pair conductivity 4 kappa_i), not half a particle spacing inside the wall.
-WALL_KAPPA = field("number", "wall thermal conductivity (absent: perfect reservoir, T held at the material edge)",
-                   units="W/(m degC)", ge=0.0, optional=True)
+WALL_KAPPA = field(
+    "number",
+    "wall thermal conductivity (absent: perfect reservoir, T held at the material edge)",
+    units="W/(m degC)",
+    ge=0.0,
+    optional=True,
+)
 
 
 def wall_side(name):
-    return table({
-        "type": field("str", "boundary type ('open' = no wall particles; 'periodic', left and right together: "
-                      "x wraps around with period domain.size[0]; 'symmetry': a free-slip adiabatic wall, "
-                      "no penetration without no-slip, a mirror plane of the flow)", "adiabatic"),
-        "T": temperature("fixed wall temperature"),
-        "kappa": WALL_KAPPA,
-    }, f"{name} wall", select="type", variants={"adiabatic": {}, "fixed": {"T": REQUIRED}, "open": {}, "periodic": {},
-                                          "symmetry": {}})
+    return table(
+        {
+            "type": field(
+                "str",
+                "boundary type ('open' = no wall particles; 'periodic', left and right together: "
+                "x wraps around with period domain.size[0]; 'symmetry': a free-slip adiabatic wall, "
+                "no penetration without no-slip, a mirror plane of the flow)",
+                "adiabatic",
+            ),
+            "T": temperature("fixed wall temperature"),
+            "kappa": WALL_KAPPA,
+        },
+        f"{name} wall",
+        select="type",
+        variants={"adiabatic": {}, "fixed": {"T": REQUIRED}, "open": {}, "periodic": {}, "symmetry": {}},
+    )
 
 
-SCHEMA = table({
-    "name": field("str", "scene name", nonempty=True),
-    "description": field("str", "one-line description", ""),
-    "domain": table({
-        "size": field("vec2", "[Lx, Ly]; the material region is [0,Lx] x [0,Ly]", units="m", gt=0.0),
-    }, "problem space"),
-    "particles": table({
-        "dx": field("number", "initial particle spacing", 0.02, "m", gt=0.0),
-        "h_over_dx": field("number", "smoothing length h / dx", 1.3, ge=1.0, le=2.5),
-        "kernel": field("str", "smoothing kernel", "cubic", choices=("cubic", "wendland")),
-        "density": field("str", "how n (and rho = m n) is found: 'summation' n = sum W, or 'continuity' "
-                         "dn/dt = sum (v_i - v_j).grad W integrated in time (needed by stabilisers.delta_sph)",
-                         "summation", choices=("summation", "continuity")),
-    }, "particle resolution"),
-    "material": table(MATERIAL, "properties of the material (fluid or solid) particles"),
-    "initial": table({
-        "T": temperature("background initial temperature", 60.0),
-        "settle_time": field("number", "settling before t = 0: heat off, velocities damped, so the lattice finds "
-                             "its hydrostatic density before heating starts (0 = off; psph.physics.relaxation)",
-                             0.0, "s", ge=0.0),
-        "settle_tau": field("number", "velocity damping time of the settling, v *= exp(-dt/tau) "
-                            "(default settle_time / 20)", units="s", ge=0.0, default_from="settle_time", scale=0.05),
-        "regions": REGION,
-    }, "initial condition"),
-    "walls": table({
-        "layers": field("int", "wall particle layers (0 = auto = ceil(2h/dx))", 0, ge=0),
-        "reflect": field("bool", "walls and bodies are impermeable: a fluid particle that drifts through one is "
-                         "mirrored back (psph.physics.boundaries.reflect_at_walls)", True),
-        **{side: wall_side(side) for side in ("left", "right", "bottom", "top")},
-    }, "enclosing walls (outside the domain)"),
-    "bodies": table({
-        "shape": field("str", "body shape", "circle"),
-        "center": field("vec2", "circle centre " + POINT, units="m"),
-        "radius": field("number", "circle radius", units="m", gt=0.0),
-        "T": temperature("fixed body temperature"),
-        "kappa": field("number", "body thermal conductivity (absent: perfect reservoir)",
-                       units="W/(m degC)", ge=0.0, optional=True),
-    }, "fixed-temperature solid bodies", select="shape",
-        variants={"circle": {"center": REQUIRED, "radius": REQUIRED}}, type_="tables"),
-    "eos": table(eos.schema_fields(), "equation of state", select="law", variants=eos.schema_variants()),
-    "physics": table({
-        "motion": field("bool", "move particles (false = pure conduction)", True),
-        "conduction": field("bool", "conduct heat", True),
-        "gravity": field("vec2", "gravitational acceleration", [0.0, 0.0], "m/s^2"),
-        "hydrostatic_reference": field("bool", "momentum equation on p - p_h, p_h = p(rho0, initial.T) + rho0 g.(r - "
-                                       "r_c), its exact gradient added back: removes the lattice's shear stiffness "
-                                       "~ p under a large background pressure (psph.physics.relaxation)", False),
-        "boussinesq": table({
-            "beta": field("number", "expansion coefficient of the Boussinesq body force -beta (T - T0) g per "
-                          "unit mass (0 = off); the density stays rho0, so use a temperature-free EOS",
-                          0.0, "1/degC", ge=0.0),
-            "T0": temperature("reference temperature of the Boussinesq force", default_from="initial.T"),
-            "hydrostatic": field("bool", "also apply the uniform gravity (false: rho0 g is absorbed into the "
-                                 "pressure, which is then relative to hydrostatic)", False),
-        }, "Boussinesq buoyancy: constant density, body force rho0 beta (T - T0) g (psph.physics.buoyancy)"),
-    }, "which physics run"),
-    "time": table({
-        "end": field("number", "end time", units="s", gt=0.0),
-        "output_interval": field("number", "time between snapshots (default end/10)", units="s",
-                                 gt=0.0, default_from="end", scale=0.1),
-        "dt": field("number", "fixed time step (0 = automatic)", 0.0, "s", ge=0.0),
-        "viscous": field("number", "viscous time-step constant (eq. 3); absent: 0.125, or 0.7 of the scene's "
-                         "stability limit where 0.125 is above 0.9 of it (psph.scene.budget)", gt=0.0, optional=True),
-        "cfl": field("number", "CFL time-step constant (eq. 3)", 0.25, gt=0.0),
-        "force": field("number", "force time-step constant (eq. 3)", 0.25, gt=0.0),
-        "conduction": field("number", "conduction time-step constant (eq. 4); absent: 0.25, or 0.7 of the "
-                            "scene's stability limit where 0.25 is above 0.9 of it (psph.scene.budget)", gt=0.0,
-                            optional=True),
-        "max_steps": field("int", "step limit (0 = none)", 0, ge=0),
-    }, "time stepping"),
-    "stabilisers": table({
-        "delta_sph": field("number", "delta-SPH density diffusion delta (Molteni-Colagrossi form; typical 0.1; "
-                           "0 = off; needs particles.density = 'continuity')", 0.0, ge=0.0, le=1.0),
-        "shifting": field("number", "particle shifting dr = -A h^2 grad C per step, this A (Lind et al. 2012; "
-                          "0 = off; summation density only; 0.5 cures the tension tank but stirs calm flows)",
-                          0.0, ge=0.0, le=5.0),
-    }, "cures for the tensile instability and density noise (each runs only when set)"),
-    "checks": table({
-        "density_band": field("vec2", "allowed rho/rho0 band on fluid particles; outside = blow-up",
-                              [0.5, 2.0], gt=0.0),
-    }, "blow-up detection"),
-    "flow": table({
-        "rayleigh": field("number", "Rayleigh number g beta dT L^3 / (nu alpha), L = domain width, dT = side-wall "
-                          "difference; when set, material.mu, physics.gravity and [eos] (or physics.boussinesq) "
-                          "are derived from [flow] (psph.scene.derive)", gt=0.0, optional=True),
-        "prandtl": field("number", "Prandtl number nu / alpha (default 0.71)", gt=0.0, optional=True),
-        "buoyancy": field("str", "where buoyancy comes from: 'expansion' (the EOS; gravity acts on the real "
-                          "density) or 'boussinesq' (constant density plus body force) (default 'expansion')",
-                          choices=("expansion", "boussinesq"), optional=True),
-        "expansion": field("number", "beta dT, the relative density difference of hot and cold fluid "
-                           "(default 0.1)", gt=0.0, lt=1.0, optional=True),
-        "mach": field("number", "Mach number of the estimated peak speed 0.25 sqrt(Ra Pr) alpha/L (default 0.1)",
-                      gt=0.0, optional=True),
-        "compression": field("number", "largest density change by the fluid's weight (or buoyancy head), "
-                             "w H / c0^2 (default 0.02)", gt=0.0, lt=1.0, optional=True),
-        "c0": field("number", "sound speed (absent: derived from mach and compression)", units="m/s", gt=0.0,
-                    optional=True),
-    }, "natural convection parametrised by Ra and Pr (only with flow.rayleigh)"),
-}, "scene")
+SCHEMA = table(
+    {
+        "name": field("str", "scene name", nonempty=True),
+        "description": field("str", "one-line description", ""),
+        "domain": table(
+            {
+                "size": field("vec2", "[Lx, Ly]; the material region is [0,Lx] x [0,Ly]", units="m", gt=0.0),
+            },
+            "problem space",
+        ),
+        "particles": table(
+            {
+                "dx": field("number", "initial particle spacing", 0.02, "m", gt=0.0),
+                "h_over_dx": field("number", "smoothing length h / dx", 1.3, ge=1.0, le=2.5),
+                "kernel": field("str", "smoothing kernel", "cubic", choices=("cubic", "wendland")),
+                "density": field(
+                    "str",
+                    "how n (and rho = m n) is found: 'summation' n = sum W, or 'continuity' "
+                    "dn/dt = sum (v_i - v_j).grad W integrated in time (needed by stabilisers.delta_sph)",
+                    "summation",
+                    choices=("summation", "continuity"),
+                ),
+            },
+            "particle resolution",
+        ),
+        "material": table(MATERIAL, "properties of the material (fluid or solid) particles"),
+        "initial": table(
+            {
+                "T": temperature("background initial temperature", 60.0),
+                "settle_time": field(
+                    "number",
+                    "settling before t = 0: heat off, velocities damped, so the lattice finds "
+                    "its hydrostatic density before heating starts (0 = off; psph.physics.relaxation)",
+                    0.0,
+                    "s",
+                    ge=0.0,
+                ),
+                "settle_tau": field(
+                    "number",
+                    "velocity damping time of the settling, v *= exp(-dt/tau) (default settle_time / 20)",
+                    units="s",
+                    ge=0.0,
+                    default_from="settle_time",
+                    scale=0.05,
+                ),
+                "regions": REGION,
+            },
+            "initial condition",
+        ),
+        "walls": table(
+            {
+                "layers": field("int", "wall particle layers (0 = auto = ceil(2h/dx))", 0, ge=0),
+                "reflect": field(
+                    "bool",
+                    "walls and bodies are impermeable: a fluid particle that drifts through one is "
+                    "mirrored back (psph.physics.boundaries.reflect_at_walls)",
+                    True,
+                ),
+                **{side: wall_side(side) for side in ("left", "right", "bottom", "top")},
+            },
+            "enclosing walls (outside the domain)",
+        ),
+        "bodies": table(
+            {
+                "shape": field("str", "body shape", "circle"),
+                "center": field("vec2", "circle centre " + POINT, units="m"),
+                "radius": field("number", "circle radius", units="m", gt=0.0),
+                "T": temperature("fixed body temperature"),
+                "kappa": field(
+                    "number",
+                    "body thermal conductivity (absent: perfect reservoir)",
+                    units="W/(m degC)",
+                    ge=0.0,
+                    optional=True,
+                ),
+            },
+            "fixed-temperature solid bodies",
+            select="shape",
+            variants={"circle": {"center": REQUIRED, "radius": REQUIRED}},
+            type_="tables",
+        ),
+        "eos": table(eos.schema_fields(), "equation of state", select="law", variants=eos.schema_variants()),
+        "physics": table(
+            {
+                "motion": field("bool", "move particles (false = pure conduction)", True),
+                "conduction": field("bool", "conduct heat", True),
+                "gravity": field("vec2", "gravitational acceleration", [0.0, 0.0], "m/s^2"),
+                "hydrostatic_reference": field(
+                    "bool",
+                    "momentum equation on p - p_h, p_h = p(rho0, initial.T) + rho0 g.(r - "
+                    "r_c), its exact gradient added back: removes the lattice's shear stiffness "
+                    "~ p under a large background pressure (psph.physics.relaxation)",
+                    False,
+                ),
+                "boussinesq": table(
+                    {
+                        "beta": field(
+                            "number",
+                            "expansion coefficient of the Boussinesq body force -beta (T - T0) g per "
+                            "unit mass (0 = off); the density stays rho0, so use a temperature-free EOS",
+                            0.0,
+                            "1/degC",
+                            ge=0.0,
+                        ),
+                        "T0": temperature("reference temperature of the Boussinesq force", default_from="initial.T"),
+                        "hydrostatic": field(
+                            "bool",
+                            "also apply the uniform gravity (false: rho0 g is absorbed into the "
+                            "pressure, which is then relative to hydrostatic)",
+                            False,
+                        ),
+                    },
+                    "Boussinesq buoyancy: constant density, body force rho0 beta (T - T0) g (psph.physics.buoyancy)",
+                ),
+            },
+            "which physics run",
+        ),
+        "time": table(
+            {
+                "end": field("number", "end time", units="s", gt=0.0),
+                "output_interval": field(
+                    "number",
+                    "time between snapshots (default end/10)",
+                    units="s",
+                    gt=0.0,
+                    default_from="end",
+                    scale=0.1,
+                ),
+                "dt": field("number", "fixed time step (0 = automatic)", 0.0, "s", ge=0.0),
+                "viscous": field(
+                    "number",
+                    "viscous time-step constant (eq. 3); absent: 0.125, or 0.7 of the scene's "
+                    "stability limit where 0.125 is above 0.9 of it (psph.scene.budget)",
+                    gt=0.0,
+                    optional=True,
+                ),
+                "cfl": field("number", "CFL time-step constant (eq. 3)", 0.25, gt=0.0),
+                "force": field("number", "force time-step constant (eq. 3)", 0.25, gt=0.0),
+                "conduction": field(
+                    "number",
+                    "conduction time-step constant (eq. 4); absent: 0.25, or 0.7 of the "
+                    "scene's stability limit where 0.25 is above 0.9 of it (psph.scene.budget)",
+                    gt=0.0,
+                    optional=True,
+                ),
+                "max_steps": field("int", "step limit (0 = none)", 0, ge=0),
+            },
+            "time stepping",
+        ),
+        "stabilisers": table(
+            {
+                "delta_sph": field(
+                    "number",
+                    "delta-SPH density diffusion delta (Molteni-Colagrossi form; typical 0.1; "
+                    "0 = off; needs particles.density = 'continuity')",
+                    0.0,
+                    ge=0.0,
+                    le=1.0,
+                ),
+                "shifting": field(
+                    "number",
+                    "particle shifting dr = -A h^2 grad C per step, this A (Lind et al. 2012; "
+                    "0 = off; summation density only; 0.5 cures the tension tank but stirs calm flows)",
+                    0.0,
+                    ge=0.0,
+                    le=5.0,
+                ),
+            },
+            "cures for the tensile instability and density noise (each runs only when set)",
+        ),
+        "checks": table(
+            {
+                "density_band": field(
+                    "vec2", "allowed rho/rho0 band on fluid particles; outside = blow-up", [0.5, 2.0], gt=0.0
+                ),
+            },
+            "blow-up detection",
+        ),
+        "flow": table(
+            {
+                "rayleigh": field(
+                    "number",
+                    "Rayleigh number g beta dT L^3 / (nu alpha), L = domain width, dT = side-wall "
+                    "difference; when set, material.mu, physics.gravity and [eos] (or physics.boussinesq) "
+                    "are derived from [flow] (psph.scene.derive)",
+                    gt=0.0,
+                    optional=True,
+                ),
+                "prandtl": field("number", "Prandtl number nu / alpha (default 0.71)", gt=0.0, optional=True),
+                "buoyancy": field(
+                    "str",
+                    "where buoyancy comes from: 'expansion' (the EOS; gravity acts on the real "
+                    "density) or 'boussinesq' (constant density plus body force) (default 'expansion')",
+                    choices=("expansion", "boussinesq"),
+                    optional=True,
+                ),
+                "expansion": field(
+                    "number",
+                    "beta dT, the relative density difference of hot and cold fluid (default 0.1)",
+                    gt=0.0,
+                    lt=1.0,
+                    optional=True,
+                ),
+                "mach": field(
+                    "number",
+                    "Mach number of the estimated peak speed 0.25 sqrt(Ra Pr) alpha/L (default 0.1)",
+                    gt=0.0,
+                    optional=True,
+                ),
+                "compression": field(
+                    "number",
+                    "largest density change by the fluid's weight (or buoyancy head), w H / c0^2 (default 0.02)",
+                    gt=0.0,
+                    lt=1.0,
+                    optional=True,
+                ),
+                "c0": field(
+                    "number",
+                    "sound speed (absent: derived from mach and compression)",
+                    units="m/s",
+                    gt=0.0,
+                    optional=True,
+                ),
+            },
+            "natural convection parametrised by Ra and Pr (only with flow.rayleigh)",
+        ),
+    },
+    "scene",
+)
 
 
 # ---------------------------------------------------------------- validation
+
 
 def _join(path, key):
     return f"{path}.{key}" if path else key
@@ -225,8 +379,7 @@ _TYPES = {
 # Every number of a scene is 0 or within this magnitude: products and powers of a few of them
 # (c0^2 rho0, Ra nu alpha / L^3, n0 / dx^2) then stay far inside the float range.
 MAGNITUDE = (1e-50, 1e50)
-_BOUNDS = (("gt", operator.gt, ">"), ("ge", operator.ge, ">="),
-           ("lt", operator.lt, "<"), ("le", operator.le, "<="))
+_BOUNDS = (("gt", operator.gt, ">"), ("ge", operator.ge, ">="), ("lt", operator.lt, "<"), ("le", operator.le, "<="))
 
 
 def _lookup(root, siblings, ref):
@@ -254,8 +407,13 @@ def _check_scalar(spec, value, path):
     if spec["type"] in ("number", "vec2"):
         for c in components:
             if c != 0 and not MAGNITUDE[0] <= abs(c) <= MAGNITUDE[1]:
-                raise SceneError(path, (f"{c!r} is out of range: a scene value is 0 or between {MAGNITUDE[0]:g} "
-                                        f"and {MAGNITUDE[1]:g} in magnitude (SI units)"))
+                raise SceneError(
+                    path,
+                    (
+                        f"{c!r} is out of range: a scene value is 0 or between {MAGNITUDE[0]:g} "
+                        f"and {MAGNITUDE[1]:g} in magnitude (SI units)"
+                    ),
+                )
     for rule, compare, symbol in _BOUNDS:
         if rule in spec and not all(compare(c, spec[rule]) for c in components):
             what = "both components must be" if spec["type"] == "vec2" else "must be"
@@ -325,9 +483,13 @@ def _table(spec, raw, path, root=None):
             if key in inactive and raw.get(key) is not None:
                 users = [c for c, keys in variants.items() if key in keys]
                 names = ", ".join(repr(c) for c in users)
-                raise SceneError(_join(path, key), (
-                    f"used only by {select}{'s' if len(users) > 1 else ''} {names}; remove it or set "
-                    f"{_join(path, select)} = {users[0]!r}"))
+                raise SceneError(
+                    _join(path, key),
+                    (
+                        f"used only by {select}{'s' if len(users) > 1 else ''} {names}; remove it or set "
+                        f"{_join(path, select)} = {users[0]!r}"
+                    ),
+                )
     for key, fspec in fields.items():
         if key in inactive:
             continue
@@ -369,60 +531,88 @@ def _check_name(scene):
 def _check_dx(scene):
     dx, limit = scene["particles"]["dx"], min(scene["domain"]["size"]) / 4
     if dx > limit:
-        raise SceneError("particles.dx", (
-            f"{dx:g} m is larger than the domain allows (at most min(domain.size)/4 = "
-            f"{limit:g} m); use a smaller dx"))
+        raise SceneError(
+            "particles.dx",
+            (f"{dx:g} m is larger than the domain allows (at most min(domain.size)/4 = {limit:g} m); use a smaller dx"),
+        )
 
 
 def _check_boxes(scene):
     for i, region in enumerate(scene["initial"]["regions"]):
         if region["shape"] == "box" and not all(l < u for l, u in zip(region["lower"], region["upper"])):
-            raise SceneError(f"initial.regions[{i}].upper", (
-                f"must be above and right of lower in both x and y "
-                f"(lower = {region['lower']!r}, upper = {region['upper']!r})"))
+            raise SceneError(
+                f"initial.regions[{i}].upper",
+                (
+                    f"must be above and right of lower in both x and y "
+                    f"(lower = {region['lower']!r}, upper = {region['upper']!r})"
+                ),
+            )
 
 
 def _check_open_walls(scene):
     for side in ("left", "right", "bottom", "top"):
         if scene["walls"][side]["type"] == "open" and scene["physics"]["motion"]:
-            raise SceneError(f"walls.{side}.type", (
-                "'open' (no wall particles) is allowed only with physics.motion = false; "
-                "use 'adiabatic' or set physics.motion = false"))
+            raise SceneError(
+                f"walls.{side}.type",
+                (
+                    "'open' (no wall particles) is allowed only with physics.motion = false; "
+                    "use 'adiabatic' or set physics.motion = false"
+                ),
+            )
 
 
-PERIODIC_MIN_COLUMNS = 3     # kernel supports along a periodic x (the halo columns must be distinct)
+PERIODIC_MIN_COLUMNS = 3  # kernel supports along a periodic x (the halo columns must be distinct)
 
 
 def _check_periodic(scene):
     walls = scene["walls"]
     for side in ("bottom", "top"):
         if walls[side]["type"] == "periodic":
-            raise SceneError(f"walls.{side}.type", (
-                "'periodic' is supported along x only (walls.left and walls.right together); "
-                "use 'adiabatic', 'fixed' or 'open'"))
+            raise SceneError(
+                f"walls.{side}.type",
+                (
+                    "'periodic' is supported along x only (walls.left and walls.right together); "
+                    "use 'adiabatic', 'fixed' or 'open'"
+                ),
+            )
     left, right = (walls[s]["type"] == "periodic" for s in ("left", "right"))
     if left != right:
         other = "right" if left else "left"
-        raise SceneError(f"walls.{other}.type", (
-            f"must be 'periodic' too: walls.{'left' if left else 'right'} is periodic, and a periodic x "
-            "needs both side walls periodic"))
+        raise SceneError(
+            f"walls.{other}.type",
+            (
+                f"must be 'periodic' too: walls.{'left' if left else 'right'} is periodic, and a periodic x "
+                "needs both side walls periodic"
+            ),
+        )
     if left:
         from psph.sph.kernels import SUPPORT
+
         p = scene["particles"]
         dx = p["dx"]
         period = max(1, round(scene["domain"]["size"][0] / dx)) * dx
         support = SUPPORT * p["h_over_dx"] * dx
         if period < PERIODIC_MIN_COLUMNS * support:
-            raise SceneError("domain.size", (
-                f"a periodic x needs at least {PERIODIC_MIN_COLUMNS} kernel supports along x "
-                f"({PERIODIC_MIN_COLUMNS * support:g} m at dx = {dx:g} m, h/dx = {p['h_over_dx']:g}); the period is "
-                f"{period:g} m: make domain.size[0] larger or particles.dx smaller"))
+            raise SceneError(
+                "domain.size",
+                (
+                    f"a periodic x needs at least {PERIODIC_MIN_COLUMNS} kernel supports along x "
+                    f"({PERIODIC_MIN_COLUMNS * support:g} m at dx = {dx:g} m, h/dx = {p['h_over_dx']:g}); "
+                    "the period is "
+                    f"{period:g} m: make domain.size[0] larger or particles.dx smaller"
+                ),
+            )
         for i, body in enumerate(scene.get("bodies", [])):
             (cx, _), R = body["center"], body["radius"]
             if cx - R < 0.0 or cx + R > period:
-                raise SceneError(f"bodies[{i}].center", (
-                    f"the body (x from {cx - R:g} to {cx + R:g} m) crosses the periodic seam at x = 0 = {period:g} m, "
-                    "which bodies cannot; move it inside [0, domain.size[0]]"))
+                raise SceneError(
+                    f"bodies[{i}].center",
+                    (
+                        f"the body (x from {cx - R:g} to {cx + R:g} m) crosses the periodic seam "
+                        f"at x = 0 = {period:g} m, "
+                        "which bodies cannot; move it inside [0, domain.size[0]]"
+                    ),
+                )
 
 
 def _check_density_band(scene):
@@ -434,28 +624,49 @@ def _check_density_band(scene):
 def _check_stabilisers(scene):
     stab = scene["stabilisers"]
     if stab["delta_sph"] > 0 and scene["particles"]["density"] != "continuity":
-        raise SceneError("stabilisers.delta_sph", (
-            "density diffusion is a term of the continuity equation; set particles.density = \"continuity\" "
-            "(or stabilisers.delta_sph = 0)"))
+        raise SceneError(
+            "stabilisers.delta_sph",
+            (
+                'density diffusion is a term of the continuity equation; set particles.density = "continuity" '
+                "(or stabilisers.delta_sph = 0)"
+            ),
+        )
     if stab["shifting"] > 0 and scene["particles"]["density"] == "continuity":
-        raise SceneError("stabilisers.shifting", (
-            "works with particles.density = \"summation\" only (a shifted particle's integrated n would "
-            "describe where it was); set particles.density = \"summation\" or stabilisers.shifting = 0"))
+        raise SceneError(
+            "stabilisers.shifting",
+            (
+                'works with particles.density = "summation" only (a shifted particle\'s integrated n would '
+                'describe where it was); set particles.density = "summation" or stabilisers.shifting = 0'
+            ),
+        )
     for key in ("delta_sph", "shifting"):
         if stab[key] > 0 and not scene["physics"]["motion"]:
-            raise SceneError(f"stabilisers.{key}", (
-                "acts only on moving particles; set physics.motion = true or stabilisers." + key + " = 0"))
+            raise SceneError(
+                f"stabilisers.{key}",
+                ("acts only on moving particles; set physics.motion = true or stabilisers." + key + " = 0"),
+            )
 
 
-CROSS_CHECKS = (_check_name, _check_dx, _check_boxes, _check_open_walls, _check_periodic, _check_density_band,
-                _check_stabilisers)
+CROSS_CHECKS = (
+    _check_name,
+    _check_dx,
+    _check_boxes,
+    _check_open_walls,
+    _check_periodic,
+    _check_density_band,
+    _check_stabilisers,
+)
 
 
 def _check_boussinesq(scene):
     if scene["physics"]["boussinesq"]["beta"] > 0 and eos.REGISTRY[scene["eos"]["law"]].USES_TEMPERATURE:
-        raise SceneError("physics.boussinesq.beta", (
-            f"the eos law {scene['eos']['law']!r} already makes buoyancy from temperature; use eos.law = "
-            "'morris' (or 'tait') with the Boussinesq force, or set physics.boussinesq.beta = 0"))
+        raise SceneError(
+            "physics.boussinesq.beta",
+            (
+                f"the eos law {scene['eos']['law']!r} already makes buoyancy from temperature; use eos.law = "
+                "'morris' (or 'tait') with the Boussinesq force, or set physics.boussinesq.beta = 0"
+            ),
+        )
 
 
 def _check_flow(scene):
@@ -463,13 +674,17 @@ def _check_flow(scene):
     if flow["rayleigh"] is None:
         for key, value in flow.items():
             if value is not None:
-                raise SceneError(f"flow.{key}", "used only with flow.rayleigh (the natural-convection "
-                                 "parametrisation); set flow.rayleigh or remove it")
+                raise SceneError(
+                    f"flow.{key}",
+                    "used only with flow.rayleigh (the natural-convection "
+                    "parametrisation); set flow.rayleigh or remove it",
+                )
 
 
 def _fill_stable_constants(scene):
     """time.conduction / time.viscous left out: the default, kept below the scene's stability limit."""
     from .budget import DEFAULT_CONSTANTS, stable_default
+
     for key in DEFAULT_CONSTANTS:
         if scene["time"][key] is None:
             scene["time"][key] = stable_default(scene, key)
@@ -483,7 +698,8 @@ def validate(raw: dict) -> dict:
     defaults filled (structure: see module docstring). Raises SceneError."""
     if not isinstance(raw, dict):
         raise SceneError("", f"a scene must be a table of keys, got {_describe(raw)}")
-    from .derive import derive_flow   # flow.rayleigh -> material.mu, gravity, eos (it uses this module)
+    from .derive import derive_flow  # flow.rayleigh -> material.mu, gravity, eos (it uses this module)
+
     scene = _table(SCHEMA, derive_flow(raw), "")
     for check in CROSS_CHECKS:
         check(scene)
@@ -506,6 +722,5 @@ def reference(spec=SCHEMA, path=""):
         if "variants" in spec and key != spec["select"]:
             users = [c for c, keys in spec["variants"].items() if key in keys]
             if users:
-                default = ", ".join(f"{c}: {spec['variants'][c][key]}".replace(REQUIRED, "required")
-                                    for c in users)
+                default = ", ".join(f"{c}: {spec['variants'][c][key]}".replace(REQUIRED, "required") for c in users)
         yield full, fspec["type"], default, fspec.get("units", ""), fspec["doc"]

@@ -3,6 +3,7 @@
 Sections become [tables], lists of tables become [[arrays of tables]], small
 tables inside a section (wall sides) become inline tables. Floats use repr so
 tomllib reads back the identical value; None values are omitted."""
+
 from __future__ import annotations
 
 import math
@@ -63,7 +64,7 @@ def _emit_table(d: dict, path: list[str], lines: list[str], top: bool) -> None:
             lines.append(f"{_key(k)} = {value_text(v)}")
     for k, v in subtables:
         header = ".".join(_key(p) for p in path + [k])
-        for item in (v if isinstance(v, list) else [v]):
+        for item in v if isinstance(v, list) else [v]:
             lines.append("")
             lines.append(f"[[{header}]]" if isinstance(v, list) else f"[{header}]")
             _emit_table(item, path + [k], lines, top=False)

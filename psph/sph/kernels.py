@@ -4,6 +4,7 @@ The gradient of W_ij with respect to r_i is r_ij * F(r_ij), so pair loops never 
 by r (F is finite at r -> 0 for both kernels). Both kernels have compact support 2h.
 Normalisation depends on the dimension, which is a parameter here; the pair loops are 2D.
 """
+
 import functools
 import math
 
@@ -93,8 +94,8 @@ def lattice_laplacian_ratio(kernel: int, h_over_dx: float, eta2_over_h2: float) 
     return total / lattice_number_density(kernel, h_over_dx)
 
 
-SLAB_ROWS = 16   # lattice rows between the two boundaries of the stability model (16 and 40 agree to 4 digits)
-BRILLOUIN_POINTS = 129   # kx samples over [0, pi]
+SLAB_ROWS = 16  # lattice rows between the two boundaries of the stability model (16 and 40 agree to 4 digits)
+BRILLOUIN_POINTS = 129  # kx samples over [0, pi]
 
 
 @functools.lru_cache(maxsize=None)
@@ -117,8 +118,8 @@ def lattice_diffusion_limit(kernel: int, h_over_dx: float, eta2_over_h2: float, 
     sigma = normalisation(kernel, 2, h)
     kx = np.linspace(0.0, math.pi, BRILLOUIN_POINTS)
     rows = SLAB_ROWS
-    coupling = {}            # row offset dj -> sum_i w_ij exp(i kx i), per kx
-    reach_weight = {}        # row offset dj -> sum_i w_ij
+    coupling = {}  # row offset dj -> sum_i w_ij exp(i kx i), per kx
+    reach_weight = {}  # row offset dj -> sum_i w_ij
     for i in range(-reach, reach + 1):
         for j in range(-reach, reach + 1):
             r2 = float(i * i + j * j)

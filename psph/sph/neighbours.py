@@ -9,6 +9,7 @@ bit, on any number of ranks. Pair loops that visit each pair once (upper_segment
 pair's term to both particles; the terms a particle receives then arrive in the order of the
 lower index of each pair, again a function of the global order only.
 """
+
 import numpy as np
 from numba import njit
 
@@ -67,8 +68,8 @@ def sort_by_cell(cx, cy, ids, col_lo, ncols, ncy, order, cell_start):
     """
     n = cx.shape[0]
     ncell = ncols * ncy
-    cell_start[:ncell + 1] = 0
-    in_order = True         # (the usual case from one step to the next: nothing to move)
+    cell_start[: ncell + 1] = 0
+    in_order = True  # (the usual case from one step to the next: nothing to move)
     last_cell = -1
     for i in range(n):
         if cx[i] >= 0:
@@ -85,12 +86,12 @@ def sort_by_cell(cx, cy, ids, col_lo, ncols, ncy, order, cell_start):
         for i in range(n):
             order[i] = i
         return n
-    for i in range(n):      # cell_start[c] serves as the fill pointer of cell c
+    for i in range(n):  # cell_start[c] serves as the fill pointer of cell c
         if cx[i] >= 0:
             c = (cx[i] - col_lo) * ncy + cy[i]
             order[cell_start[c]] = i
             cell_start[c] += 1
-    for c in range(ncell, 0, -1):   # back to start offsets
+    for c in range(ncell, 0, -1):  # back to start offsets
         cell_start[c] = cell_start[c - 1]
     cell_start[0] = 0
     for c in range(ncell):
@@ -111,7 +112,7 @@ def sort_by_cell(cx, cy, ids, col_lo, ncols, ncy, order, cell_start):
 def cell_starts(cx, cy, col_lo, ncols, ncy, start):
     """Cell start offsets (into `start`, ncols*ncy + 1 entries) of particles already sorted by cell."""
     ncell = ncols * ncy
-    start[:ncell + 1] = 0
+    start[: ncell + 1] = 0
     for i in range(cx.shape[0]):
         start[(cx[i] - col_lo) * ncy + cy[i] + 1] += 1
     for c in range(ncell):

@@ -23,12 +23,13 @@ displacement tuple d with r2 = |d|^2 (point/displacement below), and a neighbour
 (the segments of psph.sph.neighbours). 2D is what the cell list provides today; 3D needs the third
 component here and the 3D cell neighbourhood, not new loops.
 """
+
 from numba import njit
 
 from psph.jit import specialise
 from psph.sph.neighbours import neighbour_segment, upper_segments
 
-SUPPORT2 = 3    # index of support^2 in the kernel parameters kp = (kernel, h, sigma, support2)
+SUPPORT2 = 3  # index of support^2 in the kernel parameters kp = (kernel, h, sigma, support2)
 
 # Hooks and loops are compiled without reference counting: the hooks read their arrays out of the
 # `data` tuple once per pair, and with counting every read is an atomic increment and decrement
@@ -51,8 +52,9 @@ def displacement2(ri, pos, j):
     return (dx, dy), dx * dx + dy * dy
 
 
-GEOMETRY = {2: dict(POINT=point2, DISPLACEMENT=displacement2, UPPER=upper_segments, SEGMENT=neighbour_segment,
-                    SEGMENTS=3)}
+GEOMETRY = {
+    2: dict(POINT=point2, DISPLACEMENT=displacement2, UPPER=upper_segments, SEGMENT=neighbour_segment, SEGMENTS=3)
+}
 
 
 @pair_term
@@ -97,62 +99,63 @@ def each_pair_once(i0, i1, nb, kernel_params, pos, data):
     kp = with_inverse_h(kernel_params)
     support2 = kp[SUPPORT2]
     for i in range(0, i1):
-        b1, a2, b2 = UPPER(nb, i)           # noqa: F821 (hooks: globals of each specialised copy)
+        b1, a2, b2 = UPPER(nb, i)  # noqa: F821 (hooks: globals of each specialised copy)
         owned = i >= i0
-        active_i = owned and ACTIVE(i, data)    # noqa: F821
-        ri = POINT(pos, i)                  # noqa: F821
-        li = LOAD(i, data)                  # noqa: F821
-        acc = START(i, owned, kp, data)     # noqa: F821
+        active_i = owned and ACTIVE(i, data)  # noqa: F821
+        ri = POINT(pos, i)  # noqa: F821
+        li = LOAD(i, data)  # noqa: F821
+        acc = START(i, owned, kp, data)  # noqa: F821
         for s in range(2):
             if s == 0:
-                if not owned:       # a pair of two halo particles
+                if not owned:  # a pair of two halo particles
                     continue
                 a, b = i + 1, b1
             else:
                 a, b = a2, b2
             for j in range(a, b):
-                active_j = j < i1 and ACTIVE(j, data)   # noqa: F821
+                active_j = j < i1 and ACTIVE(j, data)  # noqa: F821
                 if not (active_i or active_j):
                     continue
-                d, r2 = DISPLACEMENT(ri, pos, j)        # noqa: F821
+                d, r2 = DISPLACEMENT(ri, pos, j)  # noqa: F821
                 if not r2 < support2:
                     continue
-                c = PAIR(li, j, d, r2, kp, data)        # noqa: F821
+                c = PAIR(li, j, d, r2, kp, data)  # noqa: F821
                 if active_i:
-                    acc = ADD_I(acc, c)                 # noqa: F821
+                    acc = ADD_I(acc, c)  # noqa: F821
                 if active_j:
-                    ADD_J(j, c, data)                   # noqa: F821
+                    ADD_J(j, c, data)  # noqa: F821
         if owned:
-            FINISH(i, acc, data)            # noqa: F821
+            FINISH(i, acc, data)  # noqa: F821
 
 
 def gather(i0, i1, nb, kernel_params, pos, data):
     kp = with_inverse_h(kernel_params)
     support2 = kp[SUPPORT2]
-    total = INITIAL()                       # noqa: F821
+    total = INITIAL()  # noqa: F821
     for i in range(i0, i1):
-        if not ACTIVE(i, data):             # noqa: F821
-            SKIP(i, data)                   # noqa: F821
+        if not ACTIVE(i, data):  # noqa: F821
+            SKIP(i, data)  # noqa: F821
             continue
-        ri = POINT(pos, i)                  # noqa: F821
-        li = LOAD(i, data)                  # noqa: F821
-        acc = START(i, True, kp, data)      # noqa: F821
-        for s in range(SEGMENTS):           # noqa: F821
-            a, b = SEGMENT(nb, i, s)        # noqa: F821
+        ri = POINT(pos, i)  # noqa: F821
+        li = LOAD(i, data)  # noqa: F821
+        acc = START(i, True, kp, data)  # noqa: F821
+        for s in range(SEGMENTS):  # noqa: F821
+            a, b = SEGMENT(nb, i, s)  # noqa: F821
             for j in range(a, b):
-                if j == i or not ACCEPTS(j, data):      # noqa: F821
+                if j == i or not ACCEPTS(j, data):  # noqa: F821
                     continue
-                d, r2 = DISPLACEMENT(ri, pos, j)        # noqa: F821
+                d, r2 = DISPLACEMENT(ri, pos, j)  # noqa: F821
                 if not r2 < support2:
                     continue
-                acc = PAIR(acc, li, j, d, r2, kp, data)     # noqa: F821
-        total = REDUCE(total, FINISH(i, acc, data))     # noqa: F821
+                acc = PAIR(acc, li, j, d, r2, kp, data)  # noqa: F821
+        total = REDUCE(total, FINISH(i, acc, data))  # noqa: F821
     return total
 
 
-LOOPS = {"each_pair_once": (each_pair_once, dict(ACTIVE=always, LOAD=no_load)),
-         "gather": (gather, dict(ACTIVE=always, ACCEPTS=always, SKIP=nothing, LOAD=no_load, INITIAL=zero,
-                                 REDUCE=total_of))}
+LOOPS = {
+    "each_pair_once": (each_pair_once, dict(ACTIVE=always, LOAD=no_load)),
+    "gather": (gather, dict(ACTIVE=always, ACCEPTS=always, SKIP=nothing, LOAD=no_load, INITIAL=zero, REDUCE=total_of)),
+}
 _built = {}
 
 
@@ -174,8 +177,9 @@ def pair_loop(loop: str, name: str, module_file: str, dim: int = 2, **hooks):
     if dim not in GEOMETRY:
         raise NotImplementedError(f"pair loops in {dim} dimensions need the {dim}D cell neighbourhood")
     template, defaults = LOOPS[loop]
-    _built[key] = specialise(template, f"{loop}__{name}__{dim}d", module_file, {**GEOMETRY[dim], **defaults, **hooks},
-                             _nrt=False)
+    _built[key] = specialise(
+        template, f"{loop}__{name}__{dim}d", module_file, {**GEOMETRY[dim], **defaults, **hooks}, _nrt=False
+    )
     return _built[key]
 
 

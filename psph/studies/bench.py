@@ -24,6 +24,7 @@ psph's cell-list kernel, and a probe times a fresh process from start to its fir
 `--peer pysph` also measures PySPH in the same run (psph.studies.peer) and prints the two side by
 side; no figure of another code is ever stored here.
 """
+
 import gc
 import json
 import math
@@ -45,7 +46,7 @@ SCENE = "heated-box"
 WARMUP_STEPS = 5
 BASELINE_PARTICLES = 2000
 SCALING_SIZES = (10000, 40000, 160000, 640000)
-CHILD_ENV = "PSPH_BENCH_CHILD"   # set in the re-launched mpiexec job: bench only, no re-launch
+CHILD_ENV = "PSPH_BENCH_CHILD"  # set in the re-launched mpiexec job: bench only, no re-launch
 PEERS = ("pysph",)
 
 
@@ -77,7 +78,7 @@ def resident_mb() -> float:
 def peak_memory_mb() -> float:
     """Peak resident set since the last reset_peak_memory (or process start)."""
     v = _status_mb("VmHWM:")
-    return v if v is not None else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0   # Linux: kB
+    return v if v is not None else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: kB
 
 
 def reset_peak_memory():
@@ -98,6 +99,7 @@ def load_kernels(comm):
     global _kernels_loaded
     if not _kernels_loaded:
         from psph.simulation import Simulation
+
         sim = Simulation(bench_scene(400), comm)
         for _ in range(2):
             sim.step()
@@ -113,6 +115,7 @@ def measure(n_particles: int, steps: int, comm, repeat: int = 1) -> dict:
     """Time `repeat` blocks of `steps` steps on comm's ranks (collective); the fastest block counts.
     Returns the summary on rank 0, None elsewhere."""
     from psph.simulation import Simulation
+
     scene = bench_scene(n_particles)
     load_kernels(comm)
     gc.collect()
@@ -139,24 +142,37 @@ def measure(n_particles: int, steps: int, comm, repeat: int = 1) -> dict:
         comm.barrier()
         cpu = time.thread_time() - c0
         elapsed = float(comm.max_array([time.perf_counter() - t0])[0])
-        block = dict(elapsed=elapsed, cpu=cpu, step_seconds=step_seconds,
-                     timers={k: v[1] for k, v in sim.pipeline.timers.items()},
-                     comm_seconds=comm.seconds, bytes_sent=comm.bytes_sent,
-                     migrated=sim.domain.migrated - migrated0)
+        block = dict(
+            elapsed=elapsed,
+            cpu=cpu,
+            step_seconds=step_seconds,
+            timers={k: v[1] for k, v in sim.pipeline.timers.items()},
+            comm_seconds=comm.seconds,
+            bytes_sent=comm.bytes_sent,
+            migrated=sim.domain.migrated - migrated0,
+        )
         if best is None or elapsed < best["elapsed"]:
             best = block
     s = sim.state
     pairs = sim.pair_count()
     owned = s.i1 - s.i0
     peak = peak_memory_mb()
-    per_rank = comm.gather(dict(
-        rank=comm.rank, owned=owned, halo=list(sim.domain.halo_sizes),
-        kernels_ms={k: 1e3 * v / steps for k, v in best["timers"].items()},
-        comm_ms=1e3 * best["comm_seconds"] / steps, bytes_per_step=best["bytes_sent"] / steps,
-        cpu_ms_per_step=1e3 * best["cpu"] / steps,
-        migrated_per_step=best["migrated"] / steps, peak_memory_mb=peak, memory_before_mb=rss_before,
-        bytes_per_particle=peak * 2**20 / max(owned, 1),
-        increment_bytes_per_particle=(peak - rss_before) * 2**20 / max(owned, 1)))
+    per_rank = comm.gather(
+        dict(
+            rank=comm.rank,
+            owned=owned,
+            halo=list(sim.domain.halo_sizes),
+            kernels_ms={k: 1e3 * v / steps for k, v in best["timers"].items()},
+            comm_ms=1e3 * best["comm_seconds"] / steps,
+            bytes_per_step=best["bytes_sent"] / steps,
+            cpu_ms_per_step=1e3 * best["cpu"] / steps,
+            migrated_per_step=best["migrated"] / steps,
+            peak_memory_mb=peak,
+            memory_before_mb=rss_before,
+            bytes_per_particle=peak * 2**20 / max(owned, 1),
+            increment_bytes_per_particle=(peak - rss_before) * 2**20 / max(owned, 1),
+        )
+    )
     fluid = sim.counts["fluid"]
     del sim, s
     gc.collect()
@@ -165,9 +181,17 @@ def measure(n_particles: int, steps: int, comm, repeat: int = 1) -> dict:
     elapsed = best["elapsed"]
     names = list(per_rank[0]["kernels_ms"])
     return dict(
-        scene=SCENE, ranks=comm.size, particles=sim_total(per_rank), fluid_particles=fluid,
-        dx=scene["particles"]["dx"], steps=steps, repeat=max(1, repeat), warmup_steps=WARMUP_STEPS,
-        setup_seconds=setup_seconds, seconds=elapsed, step_ms=1e3 * elapsed / steps,
+        scene=SCENE,
+        ranks=comm.size,
+        particles=sim_total(per_rank),
+        fluid_particles=fluid,
+        dx=scene["particles"]["dx"],
+        steps=steps,
+        repeat=max(1, repeat),
+        warmup_steps=WARMUP_STEPS,
+        setup_seconds=setup_seconds,
+        seconds=elapsed,
+        step_ms=1e3 * elapsed / steps,
         # the median and the minimum resist the steps slowed down by other processes
         median_step_ms=1e3 * float(np.median(best["step_seconds"])),
         min_step_ms=1e3 * float(np.min(best["step_seconds"])),
@@ -175,7 +199,8 @@ def measure(n_particles: int, steps: int, comm, repeat: int = 1) -> dict:
         particle_steps_per_second=sim_total(per_rank) * steps / elapsed,
         fluid_particle_steps_per_second=fluid * steps / elapsed,
         seconds_per_particle_step=elapsed / (steps * sim_total(per_rank)),
-        pairs_per_step=pairs, pairs_per_second=pairs * steps / elapsed,
+        pairs_per_step=pairs,
+        pairs_per_second=pairs * steps / elapsed,
         pairs_per_second_per_core=pairs * steps / elapsed / comm.size,
         # mean over ranks; the comm time is spent inside the neighbours, halo and timestep stages
         kernels_ms={k: float(np.mean([r["kernels_ms"].get(k, 0.0) for r in per_rank])) for k in names},
@@ -183,7 +208,9 @@ def measure(n_particles: int, steps: int, comm, repeat: int = 1) -> dict:
         bytes_per_step=float(sum(r["bytes_per_step"] for r in per_rank)),
         bytes_per_particle=max(r["bytes_per_particle"] for r in per_rank),
         increment_bytes_per_particle=max(r["increment_bytes_per_particle"] for r in per_rank),
-        load_average=[load0, machine_load()], per_rank=per_rank)
+        load_average=[load0, machine_load()],
+        per_rank=per_rank,
+    )
 
 
 def sim_total(per_rank) -> int:
@@ -223,12 +250,13 @@ def baseline(n_particles=BASELINE_PARTICLES) -> dict:
     """All-pairs NumPy density vs psph's cell-list density kernel, same particles, one process."""
     from psph.parallel import Comm
     from psph.simulation import Simulation
+
     scene = bench_scene(n_particles)
     scene["particles"]["kernel"] = "cubic"
     sim = Simulation(scene, Comm.local())
     s = sim.state
     P = s.P
-    x, y = P["x"][s.i0:s.i1].copy(), P["y"][s.i0:s.i1].copy()
+    x, y = P["x"][s.i0 : s.i1].copy(), P["y"][s.i0 : s.i1].copy()
     kernel, h, sigma, _ = s.kp
     n_numpy = all_pairs_number_density(x, y, h, sigma)
     n_psph = np.empty(len(P))
@@ -239,11 +267,16 @@ def baseline(n_particles=BASELINE_PARTICLES) -> dict:
     psph_pass()
     t_numpy = best_of(lambda: all_pairs_number_density(x, y, h, sigma), 3)
     t_psph = best_of(psph_pass, 20)
-    rel = float(np.max(np.abs(n_numpy - n_psph[s.i0:s.i1]) / n_psph[s.i0:s.i1]))
+    rel = float(np.max(np.abs(n_numpy - n_psph[s.i0 : s.i1]) / n_psph[s.i0 : s.i1]))
     if rel > 1e-10:
         raise RuntimeError(f"bench baseline: all-pairs and cell-list densities differ by {rel:.3g}")
-    return dict(particles=len(x), numpy_all_pairs_ms=1e3 * t_numpy, psph_cell_list_ms=1e3 * t_psph,
-                speedup=t_numpy / t_psph, max_relative_difference=rel)
+    return dict(
+        particles=len(x),
+        numpy_all_pairs_ms=1e3 * t_numpy,
+        psph_cell_list_ms=1e3 * t_psph,
+        speedup=t_numpy / t_psph,
+        max_relative_difference=rel,
+    )
 
 
 # --- start-up: a fresh process to its first step ---------------------------------------------------
@@ -262,6 +295,7 @@ def first_step_probe():
     start to imports done, simulation built and first step done."""
     from psph.parallel import Comm
     from psph.simulation import Simulation
+
     imported = seconds_since_process_start()
     sim = Simulation(load_scene(SCENE, ["initial.settle_time=0"]), Comm.local())
     built = seconds_since_process_start()
@@ -272,14 +306,17 @@ def first_step_probe():
 def startup(runs=2) -> dict:
     """Start a fresh process `runs` times; the last is a cached run (the first may compile)."""
     import psph
+
     root = os.path.dirname(os.path.dirname(os.path.abspath(psph.__file__)))
-    env = dict(os.environ, PYTHONPATH=root + (os.pathsep + os.environ["PYTHONPATH"]
-                                               if os.environ.get("PYTHONPATH") else ""))
+    env = dict(
+        os.environ, PYTHONPATH=root + (os.pathsep + os.environ["PYTHONPATH"] if os.environ.get("PYTHONPATH") else "")
+    )
     out = []
     for _ in range(runs):
         t = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-m", "psph.studies.bench"], env=env, capture_output=True,
-                              text=True, timeout=600)
+        proc = subprocess.run(
+            [sys.executable, "-m", "psph.studies.bench"], env=env, capture_output=True, text=True, timeout=600
+        )
         wall = time.perf_counter() - t
         if proc.returncode != 0:
             return dict(error=proc.stderr.strip()[-500:])
@@ -293,13 +330,26 @@ def startup(runs=2) -> dict:
 def relaunch(sizes, steps, ranks, repeat):
     """Run the bench under `mpiexec -n ranks` as a subprocess; its runs (or None) and an error note."""
     from psph.parallel import launch
+
     if launch.mpiexec_path() is None:
         return None, f"no mpiexec next to {sys.executable}; {ranks}-rank run skipped"
     env = launch.child_environment({CHILD_ENV: "1"})
     with tempfile.TemporaryDirectory(prefix="psph-bench-") as tmp:
         out = os.path.join(tmp, "bench.json")
-        cmd = launch.command(ranks, ["bench", "--particles", ",".join(str(n) for n in sizes), "--steps", str(steps),
-                                     "--repeat", str(repeat), "--json", out])
+        cmd = launch.command(
+            ranks,
+            [
+                "bench",
+                "--particles",
+                ",".join(str(n) for n in sizes),
+                "--steps",
+                str(steps),
+                "--repeat",
+                str(repeat),
+                "--json",
+                out,
+            ],
+        )
         proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=3600)
         if proc.returncode != 0 or not os.path.exists(out):
             return None, (f"{ranks}-rank run failed (exit {proc.returncode}): " + proc.stderr.strip()[-2000:])
@@ -317,9 +367,11 @@ def _fmt(v):
 def report(runs, efficiency, base, note):
     """Details of one size on 1 (and 2) ranks."""
     first = runs[0]
-    lines = [f"psph bench: {SCENE}, {first['fluid_particles']} fluid + {first['particles'] - first['fluid_particles']}"
-             f" wall particles (dx = {first['dx']:.4g} m), best of {first['repeat']} blocks of {first['steps']} "
-             f"steps after {WARMUP_STEPS} warm-up steps"]
+    lines = [
+        f"psph bench: {SCENE}, {first['fluid_particles']} fluid + {first['particles'] - first['fluid_particles']}"
+        f" wall particles (dx = {first['dx']:.4g} m), best of {first['repeat']} blocks of {first['steps']} "
+        f"steps after {WARMUP_STEPS} warm-up steps"
+    ]
     head = f"{'':34}" + "".join(f"{str(r['ranks']) + ' rank' + ('s' if r['ranks'] > 1 else ''):>14}" for r in runs)
     lines.append(head)
 
@@ -350,10 +402,12 @@ def report(runs, efficiency, base, note):
         median = runs[0]["median_step_ms"] / (n * runs[1]["median_step_ms"])
         lines.append(f"strong-scaling efficiency t1 / ({n} t{n}) = {efficiency:.2f} (from median steps: {median:.2f})")
     if base:
-        lines.append(f"baseline density pass, {base['particles']} particles: all-pairs NumPy "
-                     f"{base['numpy_all_pairs_ms']:.2f} ms, psph cell list {base['psph_cell_list_ms']:.3f} ms "
-                     f"-> psph {base['speedup']:.0f}x faster "
-                     f"(max rel. difference {base['max_relative_difference']:.1e})")
+        lines.append(
+            f"baseline density pass, {base['particles']} particles: all-pairs NumPy "
+            f"{base['numpy_all_pairs_ms']:.2f} ms, psph cell list {base['psph_cell_list_ms']:.3f} ms "
+            f"-> psph {base['speedup']:.0f}x faster "
+            f"(max rel. difference {base['max_relative_difference']:.1e})"
+        )
     if note:
         lines.append(f"note: {note}")
     return "\n".join(lines)
@@ -361,13 +415,17 @@ def report(runs, efficiency, base, note):
 
 def scaling_table(single, multi):
     """The O(N) table: one row per size, 1 rank and (if run) n ranks side by side."""
-    lines = ["O(N) scaling: best block per size",
-             f"{'fluid':>8} {'total':>8} {'steps':>6} {'1 rank ms/step':>15} {'ns/particle-step':>17} "
-             f"{'particle-steps/s':>17}" + (f" {'2 ranks ms/step':>16} {'efficiency':>10}" if multi else "")]
+    lines = [
+        "O(N) scaling: best block per size",
+        f"{'fluid':>8} {'total':>8} {'steps':>6} {'1 rank ms/step':>15} {'ns/particle-step':>17} "
+        f"{'particle-steps/s':>17}" + (f" {'2 ranks ms/step':>16} {'efficiency':>10}" if multi else ""),
+    ]
     per = [r["seconds_per_particle_step"] for r in single]
     for k, r in enumerate(single):
-        line = (f"{r['fluid_particles']:>8} {r['particles']:>8} {r['steps']:>6} {r['step_ms']:>15.2f} "
-                f"{1e9 * r['seconds_per_particle_step']:>17.1f} {r['particle_steps_per_second']:>17.3g}")
+        line = (
+            f"{r['fluid_particles']:>8} {r['particles']:>8} {r['steps']:>6} {r['step_ms']:>15.2f} "
+            f"{1e9 * r['seconds_per_particle_step']:>17.1f} {r['particle_steps_per_second']:>17.3g}"
+        )
         if multi:
             m = multi[k]
             line += f" {m['step_ms']:>16.2f} {r['seconds'] / (m['ranks'] * m['seconds']):>10.2f}"
@@ -419,9 +477,14 @@ def run_bench(args, comm) -> int:
         base = baseline()
         start = startup()
     if comm.rank == 0:
-        result = dict(runs=mine, multi=multi, baseline=base, startup=start, note=note,
-                      efficiency=[a["seconds"] / (b["ranks"] * b["seconds"]) for a, b in zip(mine, multi)]
-                      if multi else None)
+        result = dict(
+            runs=mine,
+            multi=multi,
+            baseline=base,
+            startup=start,
+            note=note,
+            efficiency=[a["seconds"] / (b["ranks"] * b["seconds"]) for a, b in zip(mine, multi)] if multi else None,
+        )
         if not child:
             for k, r in enumerate(mine):
                 pair = [r] + ([multi[k]] if multi else [])
@@ -432,8 +495,10 @@ def run_bench(args, comm) -> int:
                 print(scaling_table(mine, multi))
             if start and "runs" in start:
                 s = start["runs"][-1]
-                print(f"start-up (fresh process, cached kernels): imports {s['imports']:.2f} s, heated-box built "
-                      f"{s['built']:.2f} s, first step done {s['first_step']:.2f} s after process start")
+                print(
+                    f"start-up (fresh process, cached kernels): imports {s['imports']:.2f} s, heated-box built "
+                    f"{s['built']:.2f} s, first step done {s['first_step']:.2f} s after process start"
+                )
             if peer_name:
                 result["peer"] = peer.measure(peer_name, mine[0], steps, repeat)
                 print(peer.report(result["peer"], mine[0]), flush=True)

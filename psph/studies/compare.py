@@ -14,6 +14,7 @@ and writes OUT/compare-eos.csv (values at the last snapshot, fluid only: max spe
 energy, max and mean |rho/rho0 - 1|, centre of heat; plus status, steps and wall time) and
 OUT/compare-eos.png, the temperature of each law on one colour scale.
 """
+
 from __future__ import annotations
 
 import copy
@@ -22,13 +23,22 @@ import os
 import time
 
 from psph.errors import PsphError, SceneError
-from psph.studies.sweep import (METRICS, RUN_COLUMNS, apply_end_time, eos_title, figure_name, format_table,
-                                previous_run, run_variant, snapshot_measures, write_csv)
+from psph.studies.sweep import (
+    METRICS,
+    RUN_COLUMNS,
+    apply_end_time,
+    eos_title,
+    figure_name,
+    format_table,
+    previous_run,
+    run_variant,
+    snapshot_measures,
+    write_csv,
+)
 
 LAWS = ("morris", "tait", "energy")
-LAW_KEYS = {"morris": ("c0", "p_background"), "tait": ("c0", "gamma", "p_background"),
-            "energy": ("c0_sq", "gamma")}
-PAPER_ENERGY = {"c0_sq": 0.05, "gamma": 4.0}   # Figs. 1 and 2 of the paper
+LAW_KEYS = {"morris": ("c0", "p_background"), "tait": ("c0", "gamma", "p_background"), "energy": ("c0_sq", "gamma")}
+PAPER_ENERGY = {"c0_sq": 0.05, "gamma": 4.0}  # Figs. 1 and 2 of the paper
 TAIT_GAMMA = 7.0
 
 
@@ -36,8 +46,9 @@ def parse_laws(text) -> list[str]:
     laws = [w.strip() for w in str(text).split(",") if w.strip()]
     unknown = [w for w in laws if w not in LAWS]
     if unknown or not laws:
-        raise PsphError(f"--laws: unknown law {', '.join(map(repr, unknown)) or '(none)'}; "
-                        f"choose from {', '.join(LAWS)}")
+        raise PsphError(
+            f"--laws: unknown law {', '.join(map(repr, unknown)) or '(none)'}; choose from {', '.join(LAWS)}"
+        )
     if len(set(laws)) != len(laws):
         raise PsphError(f"--laws: laws repeat ({text})")
     return laws
@@ -53,11 +64,14 @@ def law_parameters(base_scene, user_eos: dict, laws) -> dict:
     base = base_scene["eos"]
     base_law = base["law"]
     T0, rho0 = float(base_scene["initial"]["T"]), float(base_scene["material"]["rho0"])
-    energy = {k: float(user_eos.get(k, base[k] if base_law == "energy" else PAPER_ENERGY[k]))
-              for k in ("c0_sq", "gamma")}
+    energy = {
+        k: float(user_eos.get(k, base[k] if base_law == "energy" else PAPER_ENERGY[k])) for k in ("c0_sq", "gamma")
+    }
     if T0 <= 0:
-        raise PsphError(f"initial.T = {T0:g} C: the energy law needs T > 0 for its sound speed; "
-                        "give --set eos.c0=... for morris/tait")
+        raise PsphError(
+            f"initial.T = {T0:g} C: the energy law needs T > 0 for its sound speed; "
+            "give --set eos.c0=... for morris/tait"
+        )
     if "c0" in user_eos:
         c0 = float(user_eos["c0"])
     elif base_law in ("morris", "tait"):
@@ -120,11 +134,16 @@ def run_compare(args, comm) -> int:
     scenes = law_scenes(args.scene, args.overrides, laws, args.end_time)
     name = next(iter(scenes.values()))["name"]
     from psph.io.paths import output_root
+
     out = comm.root_verdict(output_root, args.out, name, "compare-eos-")
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
-        print(f"compare-eos {name}: " + "; ".join(f"{law} ({eos_title(sc)})" for law, sc in scenes.items()) +
-              f" on {comm.size} rank(s) -> {out}", flush=True)
+        print(
+            f"compare-eos {name}: "
+            + "; ".join(f"{law} ({eos_title(sc)})" for law, sc in scenes.items())
+            + f" on {comm.size} rank(s) -> {out}",
+            flush=True,
+        )
     rows = []
     t0 = time.perf_counter()
     for law, scene in scenes.items():
@@ -136,20 +155,30 @@ def run_compare(args, comm) -> int:
         if comm.rank == 0:
             row = dict(law=law, parameters=eos_title(scene), **result)
             row.update(snapshot_measures(os.path.join(run_dir, "snapshots.h5")))
-            row["snapshot_t"], row["time"] = row["time"], result["time"]   # measured at / run reached
+            row["snapshot_t"], row["time"] = row["time"], result["time"]  # measured at / run reached
             rows.append(row)
             note = f" ({result['message']})" if result["status"] != "ok" else ""
-            print(f"  {law}: {result['status']} at t = {result['time']:.4g} s, {result['steps']} steps, "
-                  f"{result['wall_s']:.1f} s{note}", flush=True)
+            print(
+                f"  {law}: {result['status']} at t = {result['time']:.4g} s, {result['steps']} steps, "
+                f"{result['wall_s']:.1f} s{note}",
+                flush=True,
+            )
     if comm.rank != 0:
         return 0
     columns = ("law",) + RUN_COLUMNS + METRICS[:5]
     write_csv(os.path.join(out, "compare-eos.csv"), rows, ("law", "parameters") + columns[1:])
     from psph.io.plots import plot_grid
-    items = [(os.path.join(out, r["law"], "snapshots.h5"),
-              f"{r['law']}{'  [blow-up]' if r['status'] != 'ok' else ''}\n{r['parameters']}") for r in rows]
-    png = plot_grid(items, os.path.join(out, figure_name("compare-eos", args.field)), field=args.field,
-                    ncols=len(items))
+
+    items = [
+        (
+            os.path.join(out, r["law"], "snapshots.h5"),
+            f"{r['law']}{'  [blow-up]' if r['status'] != 'ok' else ''}\n{r['parameters']}",
+        )
+        for r in rows
+    ]
+    png = plot_grid(
+        items, os.path.join(out, figure_name("compare-eos", args.field)), field=args.field, ncols=len(items)
+    )
     print(format_table(rows, columns))
     print(f"compare-eos: {len(rows)} runs in {time.perf_counter() - t0:.1f} s; {out}/compare-eos.csv, {png}")
     return 0

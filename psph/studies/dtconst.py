@@ -16,6 +16,7 @@ for each C (table, OUT/dtconst.csv, OUT/dtconst.png):
                inaccurate (stable but not converged) or unstable
 and the largest converged C, to set beside the paper's 0.5.
 """
+
 from __future__ import annotations
 
 import math
@@ -29,7 +30,7 @@ from psph.studies.study import parse_numbers
 from psph.studies.sweep import apply_end_time, format_table, run_variant, write_csv
 
 COLUMNS = ("constant", "status", "steps", "dt", "wall_s", "overshoot", "err_max", "verdict")
-UNITS = {"dt": "s", "overshoot": "C", "err_max": "C"}   # temperatures in degrees C, as in the scene
+UNITS = {"dt": "s", "overshoot": "C", "err_max": "C"}  # temperatures in degrees C, as in the scene
 PAPER_CONVERGED, PAPER_USED = 0.5, 0.25
 
 
@@ -48,22 +49,28 @@ def run_dtconst(args, comm) -> int:
     if not args.reference > 0:
         raise PsphError(f"--reference: must be > 0 (got {args.reference})")
     if args.reference >= min(constants):
-        raise PsphError(f"--reference {args.reference:g}: must be smaller than every constant tried "
-                        f"(smallest {min(constants):g})")
+        raise PsphError(
+            f"--reference {args.reference:g}: must be smaller than every constant tried (smallest {min(constants):g})"
+        )
     base = apply_end_time(load_scene(args.scene, args.overrides), args.end_time)
     if base["physics"]["motion"]:
-        raise PsphError(f"{args.scene}: dtconst studies eq. 4 alone, so the scene must not move; "
-                        "--set physics.motion=false (or use solid-conduction)")
+        raise PsphError(
+            f"{args.scene}: dtconst studies eq. 4 alone, so the scene must not move; "
+            "--set physics.motion=false (or use solid-conduction)"
+        )
     if not base["physics"]["conduction"]:
         raise PsphError(f"{args.scene}: physics.conduction is off; nothing to time-step")
     T_lo, T_hi = build_layout(base).T_range
     from psph.io.paths import output_root
+
     out = comm.root_verdict(output_root, args.out, base["name"], "dtconst-")
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
-        print(f"dtconst {base['name']}: time.conduction = {', '.join(f'{c:g}' for c in constants)} "
-              f"(reference {args.reference:g}) to t = {base['time']['end']:g} s on {comm.size} rank(s) -> {out}",
-              flush=True)
+        print(
+            f"dtconst {base['name']}: time.conduction = {', '.join(f'{c:g}' for c in constants)} "
+            f"(reference {args.reference:g}) to t = {base['time']['end']:g} s on {comm.size} rank(s) -> {out}",
+            flush=True,
+        )
     t0 = time.perf_counter()
     runs = [("reference", args.reference)] + [(f"C-{c:g}", c) for c in constants]
     results = {}
@@ -73,8 +80,10 @@ def run_dtconst(args, comm) -> int:
         results[tag] = (c, run_dir, run_variant(scene, comm, run_dir, progress=not args.no_progress))
         if comm.rank == 0:
             r = results[tag][2]
-            print(f"  C = {c:g}: {r['status']} at t = {r['time']:.4g} s, {r['steps']} steps, {r['wall_s']:.1f} s",
-                  flush=True)
+            print(
+                f"  C = {c:g}: {r['status']} at t = {r['time']:.4g} s, {r['steps']} steps, {r['wall_s']:.1f} s",
+                flush=True,
+            )
     if comm.rank != 0:
         return 0
     ref_dir = results["reference"][1]
@@ -99,17 +108,29 @@ def run_dtconst(args, comm) -> int:
             verdict = "converged"
         else:
             verdict = "inaccurate"
-        dt = r["time"] / r["steps"] if r["steps"] else float("nan")   # mean step
-        rows.append(dict(constant=c, status=r["status"], steps=r["steps"], dt=dt, wall_s=r["wall_s"],
-                         overshoot=overshoot, err_max=err, verdict=verdict))
+        dt = r["time"] / r["steps"] if r["steps"] else float("nan")  # mean step
+        rows.append(
+            dict(
+                constant=c,
+                status=r["status"],
+                steps=r["steps"],
+                dt=dt,
+                wall_s=r["wall_s"],
+                overshoot=overshoot,
+                err_max=err,
+                verdict=verdict,
+            )
+        )
     write_csv(os.path.join(out, "dtconst.csv"), rows, COLUMNS)
     png = plot_dtconst(rows, os.path.join(out, "dtconst.png"), args.tolerance * span, base["name"])
     print(format_table(rows, COLUMNS, UNITS))
     good = [r["constant"] for r in rows if r["verdict"] == "converged"]
     best = f"{max(good):g}" if good else "none"
-    print(f"dtconst: largest converged constant {best} (paper: converged up to {PAPER_CONVERGED:g}, "
-          f"uses {PAPER_USED:g}); tolerance {args.tolerance:g} of the T range = {args.tolerance * span:.3g} C; "
-          f"{time.perf_counter() - t0:.1f} s; {out}/dtconst.csv, {png}")
+    print(
+        f"dtconst: largest converged constant {best} (paper: converged up to {PAPER_CONVERGED:g}, "
+        f"uses {PAPER_USED:g}); tolerance {args.tolerance:g} of the T range = {args.tolerance * span:.3g} C; "
+        f"{time.perf_counter() - t0:.1f} s; {out}/dtconst.csv, {png}"
+    )
     return 0
 
 

@@ -22,6 +22,7 @@ particles (Shepard is the fallback where fewer than MLS_MIN particles are in rea
 SAMPLES points and refined by a parabola through the largest sample and its neighbours; in units
 alpha/L with positions in units of L.
 """
+
 from __future__ import annotations
 
 import csv
@@ -40,7 +41,7 @@ from psph.sph.kernels import KERNELS, SUPPORT, kernel_f, kernel_w, lattice_lapla
 from psph.studies.references import DE_VAHL_DAVIS_1983, de_vahl_davis
 
 SAMPLES = 801
-MLS_MIN = 10      # particles in reach for a quadratic fit (6 unknowns)
+MLS_MIN = 10  # particles in reach for a quadratic fit (6 unknowns)
 QUANTITIES = ("nusselt", "velocity", "all")
 
 
@@ -60,7 +61,7 @@ def wall_heat_flow(xf, yf, Tf, nf, kappa_f, xw, yw, Tw, nw, kappa_w, kernel, h, 
             r2 = dx * dx + dy * dy
             if r2 >= support2:
                 continue
-            F = kernel_f(kernel, (r2 ** 0.5) * inv_h, sigma, h)
+            F = kernel_f(kernel, (r2**0.5) * inv_h, sigma, h)
             share += conduction_pair(F, r2, eta2, kappa_f, kappa_w, Tf[i], Tw[j], nf[i], nw[j])
         per_wall[j] = share
         total += share
@@ -79,7 +80,7 @@ def shepard_interpolate(px, py, x, y, v, kernel, h, sigma, support2, out):
             dy = py[k] - y[j]
             r2 = dx * dx + dy * dy
             if r2 < support2:
-                w = kernel_w(kernel, (r2 ** 0.5) * inv_h, sigma)
+                w = kernel_w(kernel, (r2**0.5) * inv_h, sigma)
                 sw += w
                 sv += v[j] * w
         out[k] = sv / sw if sw > 0.0 else np.nan
@@ -93,8 +94,10 @@ class Cavity:
         walls = scene["walls"]
         sides = {s: walls[s] for s in ("left", "right")}
         if any(w.get("type") != "fixed" for w in sides.values()) or walls["left"]["T"] == walls["right"]["T"]:
-            raise PsphError("measure: the scene is not a heated cavity (walls.left and walls.right must be "
-                            "type 'fixed' at different temperatures)")
+            raise PsphError(
+                "measure: the scene is not a heated cavity (walls.left and walls.right must be "
+                "type 'fixed' at different temperatures)"
+            )
         self.scene = scene
         self.L, self.H = (float(v) for v in scene["domain"]["size"])
         T_left, T_right = float(walls["left"]["T"]), float(walls["right"]["T"])
@@ -104,8 +107,7 @@ class Cavity:
         mat = scene["material"]
         self.kappa = float(mat["kappa"])
         self.alpha = self.kappa / (float(mat["rho0"]) * float(mat["cp"]))
-        self.wall_kappa = {s: math.inf if sides[s].get("kappa") is None else float(sides[s]["kappa"])
-                           for s in sides}
+        self.wall_kappa = {s: math.inf if sides[s].get("kappa") is None else float(sides[s]["kappa"]) for s in sides}
         p = scene["particles"]
         self.dx = float(p["dx"])
         self.h = float(p["h_over_dx"]) * self.dx
@@ -116,8 +118,11 @@ class Cavity:
         flow = scene.get("flow") or {}
         self.rayleigh = flow.get("rayleigh")
         self.prandtl = flow.get("prandtl", 0.71) if self.rayleigh is not None else None
-        self.variant = flow.get("buoyancy", "expansion") if self.rayleigh is not None else (
-            "boussinesq" if (scene["physics"].get("boussinesq") or {}).get("beta") else scene["eos"]["law"])
+        self.variant = (
+            flow.get("buoyancy", "expansion")
+            if self.rayleigh is not None
+            else ("boussinesq" if (scene["physics"].get("boussinesq") or {}).get("beta") else scene["eos"]["law"])
+        )
 
     def reference(self) -> dict | None:
         """de Vahl Davis (1983) row for this Ra (Pr = 0.71 only), or None."""
@@ -142,9 +147,24 @@ class Cavity:
         n = fields["rho"] / fields["m"]
         T = fields["T"]
         share = np.zeros(int(wall.sum()))
-        total = wall_heat_flow(x[near], y[near], T[near], n[near], self.kappa, x[wall], y[wall], T[wall], n[wall],
-                               self.wall_kappa[side], self.kernel, self.h, self.sigma, self.support2,
-                               ETA2_OVER_H2 * self.h * self.h, share)
+        total = wall_heat_flow(
+            x[near],
+            y[near],
+            T[near],
+            n[near],
+            self.kappa,
+            x[wall],
+            y[wall],
+            T[wall],
+            n[wall],
+            self.wall_kappa[side],
+            self.kernel,
+            self.h,
+            self.sigma,
+            self.support2,
+            ETA2_OVER_H2 * self.h * self.h,
+            share,
+        )
         return self.conduction_scale * total, y[wall], self.conduction_scale * share
 
     def nusselt(self, fields) -> dict:
@@ -154,8 +174,12 @@ class Cavity:
         rows = int(round(self.H / self.dx))
         bins = np.clip(np.floor(y_hot / self.dx).astype(np.int64), 0, rows - 1)
         local = np.bincount(bins, weights=share, minlength=rows) / self.dx * self.L / (self.kappa * self.dT)
-        return dict(Nu_hot=q_hot * scale, Nu_cold=-q_cold * scale,
-                    local_y=(np.arange(rows) + 0.5) * self.dx / self.L, local_Nu=local)
+        return dict(
+            Nu_hot=q_hot * scale,
+            Nu_cold=-q_cold * scale,
+            local_y=(np.arange(rows) + 0.5) * self.dx / self.L,
+            local_Nu=local,
+        )
 
     # -- velocities
     def _line(self, fields, along_y: bool, component: str):
@@ -203,8 +227,14 @@ class Cavity:
         for name, s, values, where, unit in (("u", y, u, "y", self.L), ("v", x, v, "x", self.L)):
             hi, s_hi = self._peak(s, values, +1)
             lo, s_lo = self._peak(s, values, -1)
-            out.update({f"{name}_max": hi, f"{where}_{name}_max": s_hi / unit,
-                        f"{name}_min": lo, f"{where}_{name}_min": s_lo / unit})
+            out.update(
+                {
+                    f"{name}_max": hi,
+                    f"{where}_{name}_max": s_hi / unit,
+                    f"{name}_min": lo,
+                    f"{where}_{name}_min": s_lo / unit,
+                }
+            )
         out["profiles"] = dict(y=y / self.L, u=u, x=x / self.L, v=v)
         return out
 
@@ -217,6 +247,7 @@ def _h5_path(out):
 def read_state(out, index=-1):
     """(fields, attrs, scene dict) of one complete snapshot of a run."""
     from psph.io.snapshots import read_snapshot
+
     fields, attrs = read_snapshot(_h5_path(out), index)
     try:
         scene = tomllib.loads(attrs["scene"])
@@ -227,6 +258,7 @@ def read_state(out, index=-1):
 
 def complete_indices(out):
     from psph.io.snapshots import list_steps
+
     return [i for i, _, _, done in list_steps(_h5_path(out)) if done]
 
 
@@ -240,13 +272,15 @@ def measure(out, quantity="all", index=-1, average=1) -> dict:
     except (IndexError, ValueError):
         raise PsphError(f"--step {index}: no such complete snapshot (there are {len(indices)})") from None
     average = max(1, average)
-    chosen = indices[max(0, pos - average + 1): pos + 1]
+    chosen = indices[max(0, pos - average + 1) : pos + 1]
     if average > 1 and (len(chosen) < average or chosen[0] == indices[0]):
         # the first snapshot is the start (fluid at rest), never part of a time average
         have = max(0, pos)
-        raise PsphError(f"--average {average}: {_h5_path(out)} has {have} snapshot(s) after the start up to the "
-                        f"one measured; use --average {max(1, have)} or less, or rerun with a smaller "
-                        f"time.output_interval")
+        raise PsphError(
+            f"--average {average}: {_h5_path(out)} has {have} snapshot(s) after the start up to the "
+            f"one measured; use --average {max(1, have)} or less, or rerun with a smaller "
+            f"time.output_interval"
+        )
     samples = []
     for i in chosen:
         fields, attrs, scene = read_state(out, i)
@@ -258,8 +292,7 @@ def measure(out, quantity="all", index=-1, average=1) -> dict:
             m.update({k: v for k, v in cav.velocity(fields).items() if k != "profiles"})
         samples.append(m)
     result = {k: float(np.mean([s[k] for s in samples])) for k in samples[-1] if k not in ("time", "step")}
-    result.update(time=samples[-1]["time"], step=samples[-1]["step"], averaged=len(samples),
-                  t_first=samples[0]["time"])
+    result.update(time=samples[-1]["time"], step=samples[-1]["step"], averaged=len(samples), t_first=samples[0]["time"])
     result.update(run_facts(out, scene, cav))
     ref = cav.reference()
     if ref is not None:
@@ -270,9 +303,17 @@ def measure(out, quantity="all", index=-1, average=1) -> dict:
 def run_facts(out, scene, cav) -> dict:
     """Resolution, variant and cost of a run (run.json when the run wrote one)."""
     from psph.scene.derive import describe
-    facts = dict(run=os.path.basename(os.path.normpath(os.path.dirname(_h5_path(out)))), Ra=cav.rayleigh,
-                 Pr=cav.prandtl, variant=cav.variant, dx=cav.dx, cells=int(round(cav.L / cav.dx)),
-                 kernel=scene["particles"]["kernel"], h_over_dx=float(scene["particles"]["h_over_dx"]))
+
+    facts = dict(
+        run=os.path.basename(os.path.normpath(os.path.dirname(_h5_path(out)))),
+        Ra=cav.rayleigh,
+        Pr=cav.prandtl,
+        variant=cav.variant,
+        dx=cav.dx,
+        cells=int(round(cav.L / cav.dx)),
+        kernel=scene["particles"]["kernel"],
+        h_over_dx=float(scene["particles"]["h_over_dx"]),
+    )
     try:
         q = describe(scene)
     except (KeyError, TypeError, ValueError):
@@ -283,9 +324,14 @@ def run_facts(out, scene, cav) -> dict:
     if os.path.exists(log_path):
         with open(log_path) as f:
             log = json.load(f)
-        facts.update(particles=log.get("particles", {}).get("total"), steps=log.get("steps"),
-                     wall_s=log.get("wall_seconds"), status=log.get("status"), ranks=log.get("ranks"),
-                     reflections=log.get("wall_reflections"))   # None: written before walls.reflect existed
+        facts.update(
+            particles=log.get("particles", {}).get("total"),
+            steps=log.get("steps"),
+            wall_s=log.get("wall_seconds"),
+            status=log.get("status"),
+            ranks=log.get("ranks"),
+            reflections=log.get("wall_reflections"),
+        )  # None: written before walls.reflect existed
     facts["reflect"] = bool(scene["walls"].get("reflect", True)) and facts.get("reflections") is not None
     return facts
 
@@ -295,8 +341,11 @@ ERR_NAMES = {"Nu_hot": "err_Nu", "u_max": "err_u", "v_max": "err_v"}
 
 
 def reference_errors(result: dict, ref: dict) -> dict:
-    out = {"ref_Nu": ref["Nu_mean"], "ref_u_max": ref["u_max_vertical_midline"],
-           "ref_v_max": ref["v_max_horizontal_midline"]}
+    out = {
+        "ref_Nu": ref["Nu_mean"],
+        "ref_u_max": ref["u_max_vertical_midline"],
+        "ref_v_max": ref["v_max_horizontal_midline"],
+    }
     for key, ref_key in REF_KEYS.items():
         if key in result:
             out[ERR_NAMES[key]] = (result[key] - ref[ref_key]) / ref[ref_key]
@@ -319,9 +368,37 @@ def history(out, quantity="nusselt"):
 
 
 # --------------------------------------------------------------------------- the command
-COLUMNS = ("run", "Ra", "variant", "dx", "cells", "kernel", "h_over_dx", "c0", "mach", "particles", "steps",
-           "wall_s", "time", "averaged", "Nu_hot", "Nu_cold", "ref_Nu", "err_Nu", "u_max", "y_u_max", "ref_u_max",
-           "err_u", "v_max", "x_v_max", "ref_v_max", "err_v", "reflect", "reflections", "status")
+COLUMNS = (
+    "run",
+    "Ra",
+    "variant",
+    "dx",
+    "cells",
+    "kernel",
+    "h_over_dx",
+    "c0",
+    "mach",
+    "particles",
+    "steps",
+    "wall_s",
+    "time",
+    "averaged",
+    "Nu_hot",
+    "Nu_cold",
+    "ref_Nu",
+    "err_Nu",
+    "u_max",
+    "y_u_max",
+    "ref_u_max",
+    "err_u",
+    "v_max",
+    "x_v_max",
+    "ref_v_max",
+    "err_v",
+    "reflect",
+    "reflections",
+    "status",
+)
 
 
 def _fmt(v):
@@ -354,6 +431,7 @@ def plot_rows(path, rows):
     """Measured / de Vahl Davis for Nu, u_max and v_max per run, with the target bands."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+
     rows = [r for r in rows if "err_Nu" in r]
     fig = Figure(figsize=(11.0, 4.6), dpi=110)
     FigureCanvasAgg(fig)
@@ -367,8 +445,15 @@ def plot_rows(path, rows):
             if key not in r:
                 continue
             x = r.get("wall_s") or float("nan")
-            ax.plot(x, 100 * r[key], markers.get(r["variant"], "^"), color=colours.get(r["Ra"], "k"), ms=8,
-                    markeredgecolor="black", markeredgewidth=0.6)
+            ax.plot(
+                x,
+                100 * r[key],
+                markers.get(r["variant"], "^"),
+                color=colours.get(r["Ra"], "k"),
+                ms=8,
+                markeredgecolor="black",
+                markeredgewidth=0.6,
+            )
             ax.annotate(f"{r['cells']}", (x, 100 * r[key]), textcoords="offset points", xytext=(5, 4), fontsize=7)
         for Ra in sorted({r["Ra"] for r in rows}):
             band = 100 * targets[key](Ra)
@@ -380,13 +465,22 @@ def plot_rows(path, rows):
         ax.set_title(titles[key], fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
     from matplotlib.lines import Line2D
-    handles = [Line2D([], [], marker=m, linestyle="", color="0.5", markeredgecolor="black", label=v)
-               for v, m in markers.items()]
-    handles += [Line2D([], [], marker="o", linestyle="", color=c, label=f"Ra = {Ra:g}")
-                for Ra, c in colours.items() if any(r["Ra"] == Ra for r in rows)]
+
+    handles = [
+        Line2D([], [], marker=m, linestyle="", color="0.5", markeredgecolor="black", label=v)
+        for v, m in markers.items()
+    ]
+    handles += [
+        Line2D([], [], marker="o", linestyle="", color=c, label=f"Ra = {Ra:g}")
+        for Ra, c in colours.items()
+        if any(r["Ra"] == Ra for r in rows)
+    ]
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8.5, frameon=False)
-    fig.suptitle("psph cavity vs de Vahl Davis (1983), Pr = 0.71; shaded: targets (Nu 2 %, 4 % at Ra 1e5; "
-                 "velocity 5 %); labels: particles across L", fontsize=10)
+    fig.suptitle(
+        "psph cavity vs de Vahl Davis (1983), Pr = 0.71; shaded: targets (Nu 2 %, 4 % at Ra 1e5; "
+        "velocity 5 %); labels: particles across L",
+        fontsize=10,
+    )
     fig.tight_layout(rect=(0, 0.06, 1, 0.95))
     fig.savefig(path)
     return path
@@ -407,8 +501,10 @@ def run_measure(args, comm) -> int:
         return 0
     print(format_rows(rows, COLUMNS))
     if any("err_Nu" in r or "err_u" in r for r in rows):
-        print("reference: " + DE_VAHL_DAVIS_1983["source"] + "; err = (measured - reference) / reference; "
-              "velocities in alpha/L, positions in L")
+        print(
+            "reference: " + DE_VAHL_DAVIS_1983["source"] + "; err = (measured - reference) / reference; "
+            "velocities in alpha/L, positions in L"
+        )
     if args.csv:
         write_csv(args.csv, rows)
         print(f"wrote {args.csv}")
@@ -423,13 +519,16 @@ def run_measure(args, comm) -> int:
 # --------------------------------------------------------------------------- the study hook
 class CavityReference:
     """Scores a study run of a cavity scene against de Vahl Davis (psph.studies.study)."""
+
     name = "de-vahl-davis"
 
     def __init__(self, cavity: Cavity, ref: dict):
         self.cavity, self.ref = cavity, ref
-        self.description = (f"de Vahl Davis (1983) cavity, Ra = {cavity.rayleigh:g}, Pr = 0.71: Nu = "
-                            f"{ref['Nu_mean']:g}, u max = {ref['u_max_vertical_midline']:g}, v max = "
-                            f"{ref['v_max_horizontal_midline']:g} alpha/L ({cavity.variant})")
+        self.description = (
+            f"de Vahl Davis (1983) cavity, Ra = {cavity.rayleigh:g}, Pr = 0.71: Nu = "
+            f"{ref['Nu_mean']:g}, u max = {ref['u_max_vertical_midline']:g}, v max = "
+            f"{ref['v_max_horizontal_midline']:g} alpha/L ({cavity.variant})"
+        )
 
     def score(self, h5path) -> dict:
         m = measure(h5path, "all")

@@ -11,6 +11,7 @@ walls) times steps, per second.
 
 When PySPH is not importable the report says so and how to install it, and prints no ratio.
 """
+
 import importlib.metadata
 import importlib.util
 import json
@@ -22,8 +23,10 @@ import tempfile
 import time
 
 WARMUP = 5
-INSTALL_HINT = ("install it into this environment with `{python} -m pip install pysph` (it compiles its Cython "
-                "code, which takes a long while: 40 minutes on a busy 2-core machine) and run the bench again")
+INSTALL_HINT = (
+    "install it into this environment with `{python} -m pip install pysph` (it compiles its Cython "
+    "code, which takes a long while: 40 minutes on a busy 2-core machine) and run the bench again"
+)
 
 
 def pysph_version():
@@ -43,31 +46,39 @@ def measure(name, mine, steps, repeat, timeout=3600) -> dict:
         return dict(code=name, installed=False, python=sys.executable)
     nx = max(8, int(round(math.sqrt(mine["fluid_particles"]))))
     cmd = [sys.executable, "-m", "psph.studies.peer", str(nx), str(steps), str(max(1, repeat))]
-    env = dict(os.environ, OMP_NUM_THREADS="1")   # one core, as psph's 1-rank figure
+    env = dict(os.environ, OMP_NUM_THREADS="1")  # one core, as psph's 1-rank figure
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)
     lines = [line for line in proc.stdout.splitlines() if line.startswith("{")]
     if proc.returncode != 0 or not lines:
-        return dict(code=name, installed=True, version=version,
-                    error=f"PySPH run failed (exit {proc.returncode}): {proc.stderr.strip()[-1500:]}")
+        return dict(
+            code=name,
+            installed=True,
+            version=version,
+            error=f"PySPH run failed (exit {proc.returncode}): {proc.stderr.strip()[-1500:]}",
+        )
     return dict(json.loads(lines[-1]), code=name, installed=True, version=version)
 
 
 def report(result, mine) -> str:
     """psph's 1-rank figures and the peer's side by side (or why there are none)."""
     if not result["installed"]:
-        return (f"peer: PySPH is not installed in this environment ({result['python']}), so no comparison: "
-                + INSTALL_HINT.format(python=result["python"]))
+        return (
+            f"peer: PySPH is not installed in this environment ({result['python']}), so no comparison: "
+            + INSTALL_HINT.format(python=result["python"])
+        )
     if "error" in result:
         return f"peer: {result['error']}"
     psph_rate, peer_rate = mine["particle_steps_per_second"], result["particle_steps_per_second"]
-    lines = [f"peer: PySPH {result['version']}, its example {result['example']} at nx = {result['nx']} "
-             f"({result['fluid_particles']} fluid + {result['particles'] - result['fluid_particles']} wall particles), "
-             f"best of {result['repeat']} blocks of {result['steps']} steps after {WARMUP} warm-up steps, one core",
-             f"{'':34}{'psph':>14}{'PySPH':>14}",
-             f"{'particles (fluid + walls)':<34}{mine['particles']:>14}{result['particles']:>14}",
-             f"{'step time (ms)':<34}{mine['step_ms']:>14.2f}{result['step_ms']:>14.2f}",
-             f"{'particle-steps / s':<34}{psph_rate:>14.3g}{peer_rate:>14.3g}",
-             f"psph / PySPH, particle-steps per second on one core, measured now: {psph_rate / peer_rate:.1f}x"]
+    lines = [
+        f"peer: PySPH {result['version']}, its example {result['example']} at nx = {result['nx']} "
+        f"({result['fluid_particles']} fluid + {result['particles'] - result['fluid_particles']} wall particles), "
+        f"best of {result['repeat']} blocks of {result['steps']} steps after {WARMUP} warm-up steps, one core",
+        f"{'':34}{'psph':>14}{'PySPH':>14}",
+        f"{'particles (fluid + walls)':<34}{mine['particles']:>14}{result['particles']:>14}",
+        f"{'step time (ms)':<34}{mine['step_ms']:>14.2f}{result['step_ms']:>14.2f}",
+        f"{'particle-steps / s':<34}{psph_rate:>14.3g}{peer_rate:>14.3g}",
+        f"psph / PySPH, particle-steps per second on one core, measured now: {psph_rate / peer_rate:.1f}x",
+    ]
     return "\n".join(lines)
 
 
@@ -75,8 +86,9 @@ def report(result, mine) -> str:
 def _run_cavity(nx, max_steps, out_dir):
     """One run of PySPH's cavity example for max_steps steps; (seconds in the solver, fluid, all particles)."""
     from pysph.examples.cavity import LidDrivenCavity
+
     app = LidDrivenCavity(output_dir=out_dir)
-    app.setup(["--nx", str(nx), "--max-steps", str(max_steps), "--disable-output", "-q"])   # builds, compiles
+    app.setup(["--nx", str(nx), "--max-steps", str(max_steps), "--disable-output", "-q"])  # builds, compiles
     t0 = time.perf_counter()
     app.solve()
     wall = time.perf_counter() - t0
@@ -87,15 +99,27 @@ def _run_cavity(nx, max_steps, out_dir):
 def child(nx, steps, repeat):
     best = math.inf
     with tempfile.TemporaryDirectory(prefix="psph-peer-") as tmp:
-        _run_cavity(nx, WARMUP, os.path.join(tmp, "compile"))   # compiles (or loads) the generated code
+        _run_cavity(nx, WARMUP, os.path.join(tmp, "compile"))  # compiles (or loads) the generated code
         for k in range(repeat):
             short, _, _ = _run_cavity(nx, WARMUP, os.path.join(tmp, f"short{k}"))
             full, fluid, total = _run_cavity(nx, WARMUP + steps, os.path.join(tmp, f"full{k}"))
             best = min(best, full - short)
     best = max(best, 1e-9)
-    print(json.dumps(dict(example="pysph.examples.cavity", nx=nx, steps=steps, repeat=repeat,
-                          fluid_particles=fluid, particles=total, seconds=best, step_ms=1e3 * best / steps,
-                          particle_steps_per_second=total * steps / best)))
+    print(
+        json.dumps(
+            dict(
+                example="pysph.examples.cavity",
+                nx=nx,
+                steps=steps,
+                repeat=repeat,
+                fluid_particles=fluid,
+                particles=total,
+                seconds=best,
+                step_ms=1e3 * best / steps,
+                particle_steps_per_second=total * steps / best,
+            )
+        )
+    )
 
 
 if __name__ == "__main__":

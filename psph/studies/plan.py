@@ -26,6 +26,7 @@ error and wall time against the prediction.
 
 Outputs (rank 0): OUT/study.csv (the ladder, reusable with --from-study), OUT/plan.json, the report.
 """
+
 from __future__ import annotations
 
 import csv
@@ -54,11 +55,11 @@ RICHARDSON_MEASURES = ("T-max", "T-mean", "speed-max")
 # peak memory above the interpreter + Numba baseline, per owned particle: psph bench, 640 000 particles
 # on 1 and 2 ranks (273-295 B, README Performance); rounded up
 BYTES_PER_PARTICLE = 300.0
-DEFAULT_LADDER = (2.0, 1.6, 1.25)   # ladder spacings, times the scene's dx, when --dx is not given
-ASSUMED_EFFICIENCY = 0.9            # N-rank efficiency assumed when the ladder ran on other ranks
-MAX_CELLS = 1 << 16                 # the search for a spacing stops here (a 4-billion particle run)
-SHORT_RUN = 1.0                     # s: ladder runs shorter than this time the cost poorly
-BUILD_LIMIT = 3_000_000             # above this many particles the steps are scaled, not computed
+DEFAULT_LADDER = (2.0, 1.6, 1.25)  # ladder spacings, times the scene's dx, when --dx is not given
+ASSUMED_EFFICIENCY = 0.9  # N-rank efficiency assumed when the ladder ran on other ranks
+MAX_CELLS = 1 << 16  # the search for a spacing stops here (a 4-billion particle run)
+SHORT_RUN = 1.0  # s: ladder runs shorter than this time the cost poorly
+BUILD_LIMIT = 3_000_000  # above this many particles the steps are scaled, not computed
 
 
 # --------------------------------------------------------------------------- options
@@ -96,7 +97,7 @@ def format_duration(seconds):
 
 
 # --------------------------------------------------------------------------- error models
-ONE_SIGMA = 0.5 * (1.0 + math.erf(1.0 / math.sqrt(2.0)))   # 0.8413: the one-sided level of +-1 sigma
+ONE_SIGMA = 0.5 * (1.0 + math.erf(1.0 / math.sqrt(2.0)))  # 0.8413: the one-sided level of +-1 sigma
 
 
 def student_t_quantile(q, dof):
@@ -118,16 +119,17 @@ def student_t_quantile(q, dof):
 @dataclass
 class PowerLaw:
     """error(dx) = C dx^p, with the covariance of (log C, p) when the fit has residual freedom."""
+
     C: float
     p: float
     se_p: float = math.nan
-    cov: np.ndarray | None = None       # of (log C, p)
+    cov: np.ndarray | None = None  # of (log C, p)
     n: int = 0
     method: str = "least squares"
-    extrapolated: float = math.nan      # Richardson: the extrapolated value f*
+    extrapolated: float = math.nan  # Richardson: the extrapolated value f*
 
     def error(self, dx):
-        return self.C * dx ** self.p
+        return self.C * dx**self.p
 
     def log_band(self, dx):
         """Half-width in log(error) of the 68 % (one-sigma) confidence band of the fit at dx: the
@@ -168,34 +170,38 @@ def richardson(dxs, values):
     if not d1 > d2 > d3 > 0:
         raise PsphError("Richardson extrapolation needs three different dx")
     if f1 == f2 or f2 == f3 or (f1 - f2) / (f2 - f3) <= 0:
-        raise PsphError(f"Richardson extrapolation: the measure does not change monotonically with dx "
-                        f"({f1:.6g}, {f2:.6g}, {f3:.6g} from coarse to fine), so the ladder is not in the "
-                        f"asymptotic range; try finer or more widely spaced --dx")
+        raise PsphError(
+            f"Richardson extrapolation: the measure does not change monotonically with dx "
+            f"({f1:.6g}, {f2:.6g}, {f3:.6g} from coarse to fine), so the ladder is not in the "
+            f"asymptotic range; try finer or more widely spaced --dx"
+        )
     ratio = (f1 - f2) / (f2 - f3)
 
     def g(p):
-        return (d1 ** p - d2 ** p) / (d2 ** p - d3 ** p)
+        return (d1**p - d2**p) / (d2**p - d3**p)
 
     lo, hi = 1e-6, 30.0
     if not g(lo) < ratio < g(hi):
-        raise PsphError(f"Richardson extrapolation: the measure's changes ({f1:.6g}, {f2:.6g}, {f3:.6g}) "
-                        f"imply no convergence order between 0 and 30; try other --dx")
+        raise PsphError(
+            f"Richardson extrapolation: the measure's changes ({f1:.6g}, {f2:.6g}, {f3:.6g}) "
+            f"imply no convergence order between 0 and 30; try other --dx"
+        )
     for _ in range(200):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if g(mid) < ratio else (lo, mid)
     p = 0.5 * (lo + hi)
-    C = (f1 - f2) / (d1 ** p - d2 ** p)
-    return f3 - C * d3 ** p, C, p
+    C = (f1 - f2) / (d1**p - d2**p)
+    return f3 - C * d3**p, C, p
 
 
 # --------------------------------------------------------------------------- what is measured
 @dataclass
 class Measure:
     name: str
-    column: str            # the study row key (a Richardson measure: filled in from the snapshots)
+    column: str  # the study row key (a Richardson measure: filled in from the snapshots)
     label: str
     units: str
-    scale: float           # reference scale of a percentage target
+    scale: float  # reference scale of a percentage target
     scale_text: str
     richardson: bool = False
 
@@ -226,8 +232,15 @@ def choose_measure(name, scene):
     name = name or (next(iter(own)) if own else RICHARDSON_MEASURES[0])
     if name in RICHARDSON_MEASURES:
         quantity, kind = name.split("-")
-        return Measure(name, name, f"{kind} {quantity} of the fluid (Richardson-estimated error)",
-                       "C" if quantity == "T" else "m/s", math.nan, "", richardson=True)
+        return Measure(
+            name,
+            name,
+            f"{kind} {quantity} of the fluid (Richardson-estimated error)",
+            "C" if quantity == "T" else "m/s",
+            math.nan,
+            "",
+            richardson=True,
+        )
     if name not in own:
         have = ", ".join(list(own) + list(RICHARDSON_MEASURES))
         raise PsphError(f"--measure: {name!r} is not measured for this scene; choose from {have}")
@@ -236,13 +249,15 @@ def choose_measure(name, scene):
         labels = study.measure_labels(comparison.quantity)
         scale, text = _reference_scale(ref, comparison)
         return Measure(name, own[name], labels[own[name]], comparison.units, scale, text)
-    return Measure(name, own[name], study.CAVITY_LABELS[own[name]] + " (relative)", "", 1.0,
-                   "the de Vahl Davis (1983) value")
+    return Measure(
+        name, own[name], study.CAVITY_LABELS[own[name]] + " (relative)", "", 1.0, "the de Vahl Davis (1983) value"
+    )
 
 
 def scalar_measure(run_dir, name):
     """max T, mean T or max speed of the fluid particles in a run's last snapshot."""
     from psph.io.snapshots import read_snapshot
+
     fields, _ = read_snapshot(os.path.join(run_dir, "snapshots.h5"))
     fl = fields["kind"] == FLUID
     if name == "T-max":
@@ -278,8 +293,10 @@ def add_scalar_measures(rows, runs_dir, measure):
     for r in rows:
         path = os.path.join(runs_dir, study.Setting(r["dx"], r["kernel"], r["dt_safety"]).tag())
         if r["status"] == "ok" and not os.path.isfile(os.path.join(path, "snapshots.h5")):
-            raise PsphError(f"--measure {measure.name}: the ladder's run {path} has no snapshots.h5 (Richardson "
-                            f"reads the measure from each run's last snapshot)")
+            raise PsphError(
+                f"--measure {measure.name}: the ladder's run {path} has no snapshots.h5 (Richardson "
+                f"reads the measure from each run's last snapshot)"
+            )
         r[measure.column] = scalar_measure(path, measure.name) if r["status"] == "ok" else math.nan
 
 
@@ -299,14 +316,14 @@ def load_load():
 # --------------------------------------------------------------------------- cost
 @dataclass
 class CostModel:
-    per_particle_step: float   # wall s per particle-step, of the ladder's largest run
+    per_particle_step: float  # wall s per particle-step, of the ladder's largest run
     ladder_ranks: int
     ranks: int
-    efficiency: float          # applied when ranks != ladder_ranks
-    steps_ratio: float         # measured steps / the check estimate, from the ladder
+    efficiency: float  # applied when ranks != ladder_ranks
+    steps_ratio: float  # measured steps / the check estimate, from the ladder
     bytes_per_particle_snapshot: float
     baseline_mb: float
-    cpu_per_particle_step: float = math.nan   # the same in CPU s of one rank (nan: not in the ladder)
+    cpu_per_particle_step: float = math.nan  # the same in CPU s of one rank (nan: not in the ladder)
 
     def _scaled(self, rate, particles, steps):
         t = rate * steps * particles
@@ -333,6 +350,7 @@ def check_dt(scene):
     """(limit name, dt) at the start, as `check` computes them (settling off: the limits at t = 0)."""
     from psph.parallel import Comm
     from psph.simulation import Simulation
+
     quick = dict(scene, initial=dict(scene["initial"], settle_time=0.0))
     fixed = float(scene["time"].get("dt", 0.0) or 0.0)
     name, value = timestep.binding(Simulation(quick, Comm.local()).state.limits)
@@ -377,10 +395,23 @@ class Planner:
         ranks = self.cost.ranks
         memory = self.cost.baseline_mb + total / ranks * BYTES_PER_PARTICLE / 2**20
         disk = total * snapshots * self.cost.bytes_per_particle_snapshot
-        return dict(dx=setting.dx, kernel=setting.kernel, dt_safety=setting.safety, particles=total,
-                    fluid_particles=fluid, limit=name, dt=dt, dt_computed=computed, steps=steps, wall_s=wall,
-                    cpu_s=self.cost.cpu_time(total, steps),
-                    ranks=ranks, memory_mb_per_rank=memory, snapshots=snapshots, disk_bytes=disk)
+        return dict(
+            dx=setting.dx,
+            kernel=setting.kernel,
+            dt_safety=setting.safety,
+            particles=total,
+            fluid_particles=fluid,
+            limit=name,
+            dt=dt,
+            dt_computed=computed,
+            steps=steps,
+            wall_s=wall,
+            cpu_s=self.cost.cpu_time(total, steps),
+            ranks=ranks,
+            memory_mb_per_rank=memory,
+            snapshots=snapshots,
+            disk_bytes=disk,
+        )
 
 
 # --------------------------------------------------------------------------- the plan of one group
@@ -389,8 +420,9 @@ def group_model(points, measure):
     if measure.richardson:
         pts = sorted(points, reverse=True)[-3:]
         if len(pts) < 3:
-            raise PsphError(f"--measure {measure.name}: Richardson extrapolation needs three resolutions "
-                            f"(give three --dx values)")
+            raise PsphError(
+                f"--measure {measure.name}: Richardson extrapolation needs three resolutions (give three --dx values)"
+            )
         f_star, C, p = richardson([d for d, _ in pts], [v for _, v in pts])
         return PowerLaw(C=abs(C), p=p, n=3, method="Richardson", extrapolated=f_star)
     return fit_power_law([d for d, _ in points], [v for _, v in points])
@@ -399,8 +431,10 @@ def group_model(points, measure):
 def cells_for(model, target, L, n_min):
     """The fewest whole cells n >= n_min across L whose upper prediction at dx = L/n is <= target
     (None: not within MAX_CELLS)."""
+
     def ok(n):
         return model.upper(L / n) <= target
+
     if ok(n_min):
         return n_min
     hi = n_min
@@ -417,8 +451,10 @@ def cells_for(model, target, L, n_min):
 
 def budget_cells(planner, kernel, safety, L, n_lo, n_hi, budget, snapshots):
     """The most cells in [n_lo, n_hi] whose predicted wall time is within the budget (None: not n_lo)."""
+
     def fits(n):
         return planner.bill(study.Setting(L / n, kernel, safety), snapshots)["wall_s"] <= budget
+
     if not fits(n_lo):
         return None
     lo, hi = n_lo, n_hi
@@ -445,22 +481,28 @@ def run_plan(args, comm):
     base = load_scene(args.scene, overrides)
     measure = choose_measure(args.measure, base)
     if percent and not measure.richardson and not math.isfinite(measure.scale):
-        raise PsphError("--target: a percentage needs a reference scale, which this scene's reference lacks; "
-                        "give the target in the error's units")
+        raise PsphError(
+            "--target: a percentage needs a reference scale, which this scene's reference lacks; "
+            "give the target in the error's units"
+        )
     from psph.io.paths import output_root
+
     out = comm.root_verdict(output_root, args.out, base["name"], "plan-")
     if args.from_study:
         if args.dx or args.kernel or args.dt_safety or args.end_time is not None:
-            raise PsphError("--from-study: the ladder comes from the file; drop --dx, --kernel, --dt-safety and "
-                            "--end-time")
+            raise PsphError(
+                "--from-study: the ladder comes from the file; drop --dx, --kernel, --dt-safety and --end-time"
+            )
         rows = read_study_csv(args.from_study)
         keys = study.safety_keys(base)
         end_times = sorted({r["end_time"] for r in rows if r["status"] == "ok"})
         end_time = end_times[-1] if end_times else float(base["time"]["end"])
         ladder_ranks = max(r["ranks"] for r in rows)
         runs_dir = os.path.join(os.path.dirname(os.path.abspath(args.from_study)), "runs")
-        say(f"psph plan {base['name']}: ladder of {len(rows)} runs from {args.from_study} (t = {end_time:.4g} s, "
-            f"timed on {ladder_ranks} rank(s))")
+        say(
+            f"psph plan {base['name']}: ladder of {len(rows)} runs from {args.from_study} (t = {end_time:.4g} s, "
+            f"timed on {ladder_ranks} rank(s))"
+        )
         load = (math.nan, math.nan)
     else:
         dxs = study.parse_numbers(args.dx, "--dx") if args.dx else default_ladder(base)
@@ -470,17 +512,21 @@ def run_plan(args, comm):
         # the reference's time limit shrinks with dx (its margin is in h): leave room for finer settings
         finer = [study.Setting(min(dxs) / 4, st.kernel, st.safety) for st in settings[:1]]
         end_time = study.choose_end_time(args.scene, base, keys, settings + finer, overrides, args.end_time, say)
-        say(f"psph plan {base['name']}: ladder of {len(settings)} runs to t = {end_time:.4g} s on {ranks} rank(s), "
-            f"output in {out}")
+        say(
+            f"psph plan {base['name']}: ladder of {len(settings)} runs to t = {end_time:.4g} s on {ranks} rank(s), "
+            f"output in {out}"
+        )
         study.warm_up(args.scene, keys, overrides, settings, comm)
         rows, load_start = [], load_load()
         for i, st in enumerate(settings):
             row = study.run_one(i, st, args.scene, keys, overrides, end_time, comm, out)
             rows.append(row)
-            say(f"  [{i + 1}/{len(settings)}] dx {st.dx:.6g} m, {st.kernel}, dt-safety {st.safety:g}: "
-                f"{row['particles']} particles, {row['steps']} steps, {row['wall_s']:.3g} s ({row['status']})")
+            say(
+                f"  [{i + 1}/{len(settings)}] dx {st.dx:.6g} m, {st.kernel}, dt-safety {st.safety:g}: "
+                f"{row['particles']} particles, {row['steps']} steps, {row['wall_s']:.3g} s ({row['status']})"
+            )
         load = (load_start, load_load())
-        rows = comm.bcast(rows if comm.rank == 0 else None)   # the scores live on rank 0
+        rows = comm.bcast(rows if comm.rank == 0 else None)  # the scores live on rank 0
         ladder_ranks = ranks
         runs_dir = os.path.join(out, "runs")
         if comm.rank == 0:
@@ -491,8 +537,22 @@ def run_plan(args, comm):
             add_scalar_measures(rows, runs_dir, measure)
         rows = comm.bcast(rows if comm.rank == 0 else None)
 
-    result = plan_from_rows(args, comm, base, keys, rows, measure, target_value, percent, budget, efficiency,
-                            end_time, ladder_ranks, runs_dir, load)
+    result = plan_from_rows(
+        args,
+        comm,
+        base,
+        keys,
+        rows,
+        measure,
+        target_value,
+        percent,
+        budget,
+        efficiency,
+        end_time,
+        ladder_ranks,
+        runs_dir,
+        load,
+    )
     chosen = result.get("plan")
     if args.verify and chosen is not None:
         result["verify"] = verify(args, comm, keys, overrides, end_time, out, chosen, measure, result, say)
@@ -500,25 +560,51 @@ def run_plan(args, comm):
         os.makedirs(out, exist_ok=True)
         with open(os.path.join(out, "plan.json"), "w") as f:
             json.dump(result, f, indent=1, default=float)
-        say(f"output: {os.path.join(out, 'plan.json')}" + ("" if args.from_study else
-                                                            f", {os.path.join(out, 'study.csv')}"))
+        say(
+            f"output: {os.path.join(out, 'plan.json')}"
+            + ("" if args.from_study else f", {os.path.join(out, 'study.csv')}")
+        )
     return 0
 
 
-def plan_from_rows(args, comm, base, keys, rows, measure, target_value, percent, budget, efficiency, end_time,
-                   ladder_ranks, runs_dir, load):
+def plan_from_rows(
+    args,
+    comm,
+    base,
+    keys,
+    rows,
+    measure,
+    target_value,
+    percent,
+    budget,
+    efficiency,
+    end_time,
+    ladder_ranks,
+    runs_dir,
+    load,
+):
     """The error model of each (kernel, dt-safety) group, its planned setting and bill, and the cheapest
     within the budget (reported on rank 0); every rank computes the same from the same rows."""
     ranks = comm.size
     ok = [r for r in rows if r["status"] == "ok" and math.isfinite(r.get(measure.column, math.nan))]
     if not ok:
-        raise PsphError(f"the ladder has no finished run with a {measure.name} value: every run "
-                        f"{'/'.join(sorted({r['status'] for r in rows}))}")
+        raise PsphError(
+            f"the ladder has no finished run with a {measure.name} value: every run "
+            f"{'/'.join(sorted({r['status'] for r in rows}))}"
+        )
     finest = min(ok, key=lambda r: r["dx"])
     L = min(float(s) for s in base["domain"]["size"])
     timed_cpu = all(math.isfinite(r.get("cpu_s", math.nan)) and r["cpu_s"] > 0 for r in ok)
-    cost = CostModel(particle_step_rate(ok), ladder_ranks, ranks, efficiency, 1.0, 0.0, baseline_mb(),
-                     particle_step_rate(ok, "cpu_s") if timed_cpu else math.nan)
+    cost = CostModel(
+        particle_step_rate(ok),
+        ladder_ranks,
+        ranks,
+        efficiency,
+        1.0,
+        0.0,
+        baseline_mb(),
+        particle_step_rate(ok, "cpu_s") if timed_cpu else math.nan,
+    )
     planner = Planner(args.scene, list(args.overrides or []), keys, end_time, cost)
     # steps: the check estimate of the finest ladder run against the steps it took
     _, _, _, dt0, _ = planner.check(study.Setting(finest["dx"], finest["kernel"], finest["dt_safety"]))
@@ -540,54 +626,97 @@ def plan_from_rows(args, comm, base, keys, rows, measure, target_value, percent,
         else:
             positive = [(d, v) for d, v in points if v > 0]
             if len({d for d, _ in positive}) < 2:
-                raise PsphError(f"{kernel}, dt-safety {safety:g}: the fit needs errors at two or more dx "
-                                f"(the ladder has {len(positive)}); give more --dx values")
+                raise PsphError(
+                    f"{kernel}, dt-safety {safety:g}: the fit needs errors at two or more dx "
+                    f"(the ladder has {len(positive)}); give more --dx values"
+                )
             model = group_model(positive, measure)
             ladder_errors = dict(positive)
             scale = measure.scale
         target = target_value * scale if percent else target_value
         n_min = max(1, round(L / max(d for d, _ in points)))
-        entry = dict(kernel=kernel, dt_safety=safety, method=model.method, C=model.C, order=model.p,
-                     order_se=model.se_p, points=len(points), target=target, extrapolated=model.extrapolated,
-                     scale=scale if percent else None,
-                     ladder=[dict(dx=r["dx"], particles=r["particles"], steps=r["steps"], wall_s=r["wall_s"],
-                                  cpu_s=r.get("cpu_s", math.nan),
-                                  error=ladder_errors.get(r["dx"], math.nan))
-                                  for r in sorted(grp, key=lambda r: -r["dx"])])
+        entry = dict(
+            kernel=kernel,
+            dt_safety=safety,
+            method=model.method,
+            C=model.C,
+            order=model.p,
+            order_se=model.se_p,
+            points=len(points),
+            target=target,
+            extrapolated=model.extrapolated,
+            scale=scale if percent else None,
+            ladder=[
+                dict(
+                    dx=r["dx"],
+                    particles=r["particles"],
+                    steps=r["steps"],
+                    wall_s=r["wall_s"],
+                    cpu_s=r.get("cpu_s", math.nan),
+                    error=ladder_errors.get(r["dx"], math.nan),
+                )
+                for r in sorted(grp, key=lambda r: -r["dx"])
+            ],
+        )
         if model.p <= 0:
-            entry["unreachable"] = (f"the error does not fall as dx falls (observed order {model.p:.2f}): "
-                                    f"no spacing reaches it with {kernel}, dt-safety {safety:g}")
+            entry["unreachable"] = (
+                f"the error does not fall as dx falls (observed order {model.p:.2f}): "
+                f"no spacing reaches it with {kernel}, dt-safety {safety:g}"
+            )
         else:
             n = cells_for(model, target, L, n_min)
             if n is None:
-                entry["unreachable"] = (f"{kernel}, dt-safety {safety:g} would need more than {MAX_CELLS} cells "
-                                        f"across {L:.4g} m (order {model.p:.2f})")
+                entry["unreachable"] = (
+                    f"{kernel}, dt-safety {safety:g} would need more than {MAX_CELLS} cells "
+                    f"across {L:.4g} m (order {model.p:.2f})"
+                )
             else:
                 setting = study.Setting(L / n, kernel, safety)
-                entry.update(cells=n, bill=planner.bill(setting, snapshots), error=model.error(setting.dx),
-                             error_upper=model.upper(setting.dx),
-                             error_lower=model.error(setting.dx) / math.exp(model.log_band(setting.dx)))
+                entry.update(
+                    cells=n,
+                    bill=planner.bill(setting, snapshots),
+                    error=model.error(setting.dx),
+                    error_upper=model.upper(setting.dx),
+                    error_lower=model.error(setting.dx) / math.exp(model.log_band(setting.dx)),
+                )
                 if entry["bill"]["wall_s"] > budget:
                     m = budget_cells(planner, kernel, safety, L, n_min, n, budget, snapshots)
                     if m is not None:
                         st = study.Setting(L / m, kernel, safety)
-                        entry["buys"] = dict(cells=m, bill=planner.bill(st, snapshots), error=model.error(st.dx),
-                                             error_upper=model.upper(st.dx))
+                        entry["buys"] = dict(
+                            cells=m,
+                            bill=planner.bill(st, snapshots),
+                            error=model.error(st.dx),
+                            error_upper=model.upper(st.dx),
+                        )
                 plans.append(entry)
         lines.append(entry)
 
     within = [e for e in plans if e["bill"]["wall_s"] <= budget]
     chosen = min(within, key=lambda e: e["bill"]["wall_s"]) if within else None
-    result = dict(scene=base["name"], measure=measure.name, label=measure.label, units=measure.units,
-                  target=args.target, percent=percent, end_time=end_time, ranks=ranks, ladder_ranks=ladder_ranks,
-                  load_average=list(load), budget_s=budget if math.isfinite(budget) else None,
-                  cost=dict(per_particle_step_s=cost.per_particle_step,
-                            cpu_per_particle_step_s=cost.cpu_per_particle_step,
-                            steps_ratio=cost.steps_ratio,
-                            efficiency=efficiency if ranks != ladder_ranks else None,
-                            bytes_per_particle_snapshot=cost.bytes_per_particle_snapshot,
-                            baseline_mb=cost.baseline_mb),
-                  groups=lines, plan=chosen)
+    result = dict(
+        scene=base["name"],
+        measure=measure.name,
+        label=measure.label,
+        units=measure.units,
+        target=args.target,
+        percent=percent,
+        end_time=end_time,
+        ranks=ranks,
+        ladder_ranks=ladder_ranks,
+        load_average=list(load),
+        budget_s=budget if math.isfinite(budget) else None,
+        cost=dict(
+            per_particle_step_s=cost.per_particle_step,
+            cpu_per_particle_step_s=cost.cpu_per_particle_step,
+            steps_ratio=cost.steps_ratio,
+            efficiency=efficiency if ranks != ladder_ranks else None,
+            bytes_per_particle_snapshot=cost.bytes_per_particle_snapshot,
+            baseline_mb=cost.baseline_mb,
+        ),
+        groups=lines,
+        plan=chosen,
+    )
     if comm.rank == 0:
         report(result, measure, L, budget, cost, snapshots)
     return result
@@ -595,6 +724,7 @@ def plan_from_rows(args, comm, base, keys, rows, measure, target_value, percent,
 
 def baseline_mb():
     from psph.studies.bench import resident_mb
+
     return float(resident_mb())
 
 
@@ -602,6 +732,7 @@ def snapshot_bytes(runs_dir, row):
     """Bytes per particle per snapshot of a ladder run: its snapshots.h5 and the per-step files it links
     (snapshots.d/), over particles x snapshots."""
     from psph.io.snapshots import list_steps
+
     run_dir = os.path.join(runs_dir, study.Setting(row["dx"], row["kernel"], row["dt_safety"]).tag())
     path = os.path.join(run_dir, "snapshots.h5")
     try:
@@ -611,7 +742,7 @@ def snapshot_bytes(runs_dir, row):
         total = os.path.getsize(path) + sum(os.path.getsize(f) for f in linked)
         return total / max(1, count * row["particles"])
     except (OSError, PsphError):
-        return 8.0 * 12   # the snapshot fields in float64/int64 (no run to measure)
+        return 8.0 * 12  # the snapshot fields in float64/int64 (no run to measure)
 
 
 # --------------------------------------------------------------------------- output
@@ -636,97 +767,145 @@ def _bytes(n):
 
 def report(result, measure, L, budget, cost, snapshots):
     first = result["groups"][0]
-    how = ("percent of " + (measure.scale_text or f"the extrapolated value |f*| = {abs(first['extrapolated']):.6g}"
-                            f"{_units(measure)}")) if result["percent"] else (
-        "in the error's units" + (f" ({measure.units})" if measure.units else " (relative error)"))
-    print(f"target: {measure.label} <= {_err(first['target'], measure, first['scale'])} "
-          f"(--target {result['target']}: {how})")
+    how = (
+        (
+            "percent of "
+            + (measure.scale_text or f"the extrapolated value |f*| = {abs(first['extrapolated']):.6g}{_units(measure)}")
+        )
+        if result["percent"]
+        else ("in the error's units" + (f" ({measure.units})" if measure.units else " (relative error)"))
+    )
+    print(
+        f"target: {measure.label} <= {_err(first['target'], measure, first['scale'])} "
+        f"(--target {result['target']}: {how})"
+    )
     lo, hi = result["load_average"]
     if math.isfinite(lo):
-        print(f"ladder timed at a load average of {lo:.2f} (start) and {hi:.2f} (end) on a machine of "
-              f"{os.cpu_count()} cores")
+        print(
+            f"ladder timed at a load average of {lo:.2f} (start) and {hi:.2f} (end) on a machine of "
+            f"{os.cpu_count()} cores"
+        )
     for e in result["groups"]:
         print(f"{e['kernel']}, dt-safety {e['dt_safety']:g}:")
         print("      dx [m]  particles     steps   wall [s]    CPU [s]  error")
         for r in e["ladder"]:
-            print(f"  {r['dx']:10.5g}  {r['particles']:9d}  {r['steps']:8d}  {r['wall_s']:9.3g}  {r['cpu_s']:9.3g}  "
-                  f"{_err(r['error'], measure, e['scale'])}")
+            print(
+                f"  {r['dx']:10.5g}  {r['particles']:9d}  {r['steps']:8d}  {r['wall_s']:9.3g}  {r['cpu_s']:9.3g}  "
+                f"{_err(r['error'], measure, e['scale'])}"
+            )
         if e["method"] == "Richardson":
-            print(f"  Richardson extrapolation through the three finest runs (no reference for this measure): "
-                  f"f* = {e['extrapolated']:.6g}{_units(measure)}, observed order {e['order']:.2f}, error estimated "
-                  f"as |f - f*| = {e['C']:.3g} dx^{e['order']:.2f} (three points fit exactly: no uncertainty)")
+            print(
+                f"  Richardson extrapolation through the three finest runs (no reference for this measure): "
+                f"f* = {e['extrapolated']:.6g}{_units(measure)}, observed order {e['order']:.2f}, error estimated "
+                f"as |f - f*| = {e['C']:.3g} dx^{e['order']:.2f} (three points fit exactly: no uncertainty)"
+            )
         else:
-            se = (f" +- {e['order_se']:.2f} (standard error, {e['points'] - 2} degree(s) of freedom)"
-                  if math.isfinite(e["order_se"]) else " (two runs: exact fit, no uncertainty)")
+            se = (
+                f" +- {e['order_se']:.2f} (standard error, {e['points'] - 2} degree(s) of freedom)"
+                if math.isfinite(e["order_se"])
+                else " (two runs: exact fit, no uncertainty)"
+            )
             print(f"  fit error = {e['C']:.3g} dx^{e['order']:.2f}: observed order {e['order']:.2f}{se}")
         if "unreachable" in e:
             print(f"  {e['unreachable']}")
             continue
         print(f"  needs {e['cells']} cells across {L:.4g} m: {_summary(e['bill'], e, measure, e['scale'])}")
         if "buys" in e:
-            print(f"  the budget {format_duration(budget)} buys {e['buys']['cells']} cells: "
-                  f"{_summary(e['buys']['bill'], e['buys'], measure, e['scale'])}")
+            print(
+                f"  the budget {format_duration(budget)} buys {e['buys']['cells']} cells: "
+                f"{_summary(e['buys']['bill'], e['buys'], measure, e['scale'])}"
+            )
         elif e["bill"]["wall_s"] > budget:
             print(f"  the budget {format_duration(budget)} does not buy even the coarsest ladder setting")
     chosen = result["plan"]
     if chosen is None:
         reachable = [e for e in result["groups"] if "unreachable" not in e]
         if not reachable:
-            print("plan: the target is out of reach on this ladder: " +
-                  "; ".join(e["unreachable"] for e in result["groups"]))
+            print(
+                "plan: the target is out of reach on this ladder: "
+                + "; ".join(e["unreachable"] for e in result["groups"])
+            )
         else:
             best = min(reachable, key=lambda e: e["bill"]["wall_s"])
             buys = best.get("buys")
-            print(f"plan: the target is out of reach within the budget {format_duration(budget)}: the cheapest "
-                  f"setting that reaches it needs {format_duration(best['bill']['wall_s'])}"
-                  + (f"; the budget buys dx = {buys['bill']['dx']:.5g} m ({buys['cells']} cells, {best['kernel']}, "
-                     f"dt-safety {best['dt_safety']:g}) with a predicted error of "
-                     f"{_err(buys['error'], measure, best['scale'])}"
-                     if buys else "; the budget buys none of the planned settings"))
+            print(
+                f"plan: the target is out of reach within the budget {format_duration(budget)}: the cheapest "
+                f"setting that reaches it needs {format_duration(best['bill']['wall_s'])}"
+                + (
+                    f"; the budget buys dx = {buys['bill']['dx']:.5g} m ({buys['cells']} cells, {best['kernel']}, "
+                    f"dt-safety {best['dt_safety']:g}) with a predicted error of "
+                    f"{_err(buys['error'], measure, best['scale'])}"
+                    if buys
+                    else "; the budget buys none of the planned settings"
+                )
+            )
         return
     bill = chosen["bill"]
     longest = max(r["wall_s"] for e in result["groups"] for r in e["ladder"])
     if longest < SHORT_RUN:
-        print(f"note: the longest ladder run took {longest:.2g} s: timings that short are mostly noise and "
-              f"start-up, so the predicted wall time is rough (a finer ladder times better)")
-    print(f"plan: dx = {bill['dx']:.6g} m ({chosen['cells']} cells across {L:.4g} m), kernel {bill['kernel']}, "
-          f"dt-safety {bill['dt_safety']:g}")
+        print(
+            f"note: the longest ladder run took {longest:.2g} s: timings that short are mostly noise and "
+            f"start-up, so the predicted wall time is rough (a finer ladder times better)"
+        )
+    print(
+        f"plan: dx = {bill['dx']:.6g} m ({chosen['cells']} cells across {L:.4g} m), kernel {bill['kernel']}, "
+        f"dt-safety {bill['dt_safety']:g}"
+    )
     sc = chosen["scale"]
-    print(f"  predicted error {_err(chosen['error'], measure, sc)} (68 % band of the fit: "
-          f"{_err(chosen['error_lower'], measure, sc)} to {_err(chosen['error_upper'], measure, sc)}; the upper "
-          f"value is within the target {_err(chosen['target'], measure, sc)})")
-    print(f"  {bill['particles']} particles ({bill['fluid_particles']} fluid), {bill['steps']} steps to "
-          f"t = {result['end_time']:.4g} s (dt {bill['dt']:.4g} s, {bill['limit']} limit, "
-          f"{'as check computes it' if bill['dt_computed'] else 'scaled from a coarser setting'}; the ladder "
-          f"took {cost.steps_ratio:.3f} times the steps that estimate gives)")
-    scaling = (f"; scaled from the ladder's {cost.ladder_ranks} rank(s) at an assumed efficiency {cost.efficiency:g} "
-               f"(set --efficiency)" if cost.ranks != cost.ladder_ranks else "")
-    print(f"  predicted wall time {format_duration(bill['wall_s'])} on {bill['ranks']} rank(s) (the largest ladder "
-          f"run's {cost.per_particle_step:.3g} s per particle-step{scaling})")
+    print(
+        f"  predicted error {_err(chosen['error'], measure, sc)} (68 % band of the fit: "
+        f"{_err(chosen['error_lower'], measure, sc)} to {_err(chosen['error_upper'], measure, sc)}; the upper "
+        f"value is within the target {_err(chosen['target'], measure, sc)})"
+    )
+    print(
+        f"  {bill['particles']} particles ({bill['fluid_particles']} fluid), {bill['steps']} steps to "
+        f"t = {result['end_time']:.4g} s (dt {bill['dt']:.4g} s, {bill['limit']} limit, "
+        f"{'as check computes it' if bill['dt_computed'] else 'scaled from a coarser setting'}; the ladder "
+        f"took {cost.steps_ratio:.3f} times the steps that estimate gives)"
+    )
+    scaling = (
+        f"; scaled from the ladder's {cost.ladder_ranks} rank(s) at an assumed efficiency {cost.efficiency:g} "
+        f"(set --efficiency)"
+        if cost.ranks != cost.ladder_ranks
+        else ""
+    )
+    print(
+        f"  predicted wall time {format_duration(bill['wall_s'])} on {bill['ranks']} rank(s) (the largest ladder "
+        f"run's {cost.per_particle_step:.3g} s per particle-step{scaling})"
+    )
     if math.isfinite(cost.cpu_per_particle_step):
-        print(f"  predicted CPU time {format_duration(bill['cpu_s'])} per rank ({cost.cpu_per_particle_step:.3g} s per "
-              f"particle-step): the wall time on cores nothing else runs on")
-    print(f"  memory about {bill['memory_mb_per_rank']:.0f} MB per rank ({cost.baseline_mb:.0f} MB baseline + "
-          f"{BYTES_PER_PARTICLE:.0f} B per particle); snapshots {bill['snapshots']} x "
-          f"{_bytes(bill['disk_bytes'] / bill['snapshots'])} = {_bytes(bill['disk_bytes'])} at the scene's "
-          f"output interval")
+        print(
+            f"  predicted CPU time {format_duration(bill['cpu_s'])} per rank ({cost.cpu_per_particle_step:.3g} s per "
+            f"particle-step): the wall time on cores nothing else runs on"
+        )
+    print(
+        f"  memory about {bill['memory_mb_per_rank']:.0f} MB per rank ({cost.baseline_mb:.0f} MB baseline + "
+        f"{BYTES_PER_PARTICLE:.0f} B per particle); snapshots {bill['snapshots']} x "
+        f"{_bytes(bill['disk_bytes'] / bill['snapshots'])} = {_bytes(bill['disk_bytes'])} at the scene's "
+        f"output interval"
+    )
 
 
 def _summary(bill, e, measure, scale):
-    return (f"dx = {bill['dx']:.5g} m, {bill['particles']} particles, {bill['steps']} steps, "
-            f"{format_duration(bill['wall_s'])} on {bill['ranks']} rank(s), predicted error "
-            f"{_err(e['error'], measure, scale)} (68 % band up to {_err(e['error_upper'], measure, scale)})")
+    return (
+        f"dx = {bill['dx']:.5g} m, {bill['particles']} particles, {bill['steps']} steps, "
+        f"{format_duration(bill['wall_s'])} on {bill['ranks']} rank(s), predicted error "
+        f"{_err(e['error'], measure, scale)} (68 % band up to {_err(e['error_upper'], measure, scale)})"
+    )
 
 
 # --------------------------------------------------------------------------- --verify
 def verify(args, comm, keys, overrides, end_time, out, chosen, measure, result, say):
     bill = chosen["bill"]
     setting = study.Setting(bill["dx"], bill["kernel"], bill["dt_safety"])
-    say(f"verify: running dx = {setting.dx:.6g} m, {setting.kernel}, dt-safety {setting.safety:g} "
-        f"on {comm.size} rank(s)")
+    say(
+        f"verify: running dx = {setting.dx:.6g} m, {setting.kernel}, dt-safety {setting.safety:g} "
+        f"on {comm.size} rank(s)"
+    )
     load_start = load_load()
-    row = study.run_one(len(chosen["ladder"]), setting, args.scene, keys, overrides, end_time, comm,
-                        os.path.join(out, "verify"))
+    row = study.run_one(
+        len(chosen["ladder"]), setting, args.scene, keys, overrides, end_time, comm, os.path.join(out, "verify")
+    )
     load_end = load_load()
     if comm.rank != 0:
         return None
@@ -739,15 +918,29 @@ def verify(args, comm, keys, overrides, end_time, out, chosen, measure, result, 
     sc = chosen["scale"]
     within = row["status"] == "ok" and error <= chosen["target"]
     cpu_ratio = row["cpu_s"] / bill["cpu_s"]
-    cpu = (f"; CPU {format_duration(row['cpu_s'])}, predicted {format_duration(bill['cpu_s'])}: measured / "
-           f"predicted = {cpu_ratio:.2f}" if math.isfinite(cpu_ratio) else "")
-    print(f"verify: {row['particles']} particles, {row['steps']} steps (predicted {bill['steps']}): "
-          f"error {_err(error, measure, sc)}{' (estimated from f*)' if measure.richardson else ''}, "
-          f"{'within' if within else 'NOT within'} the target {_err(chosen['target'], measure, sc)} "
-          f"(predicted {_err(chosen['error'], measure, sc)}); wall {format_duration(row['wall_s'])}, predicted "
-          f"{format_duration(bill['wall_s'])}: measured / predicted = {ratio:.2f}{cpu} (load average "
-          f"{load_start:.2f} to {load_end:.2f}); status {row['status']}")
-    return dict(error=error, within_target=within, wall_s=row["wall_s"], cpu_s=row["cpu_s"], steps=row["steps"],
-                particles=row["particles"], wall_ratio=ratio, cpu_ratio=cpu_ratio, status=row["status"],
-                load_average=[load_start, load_end])
-
+    cpu = (
+        f"; CPU {format_duration(row['cpu_s'])}, predicted {format_duration(bill['cpu_s'])}: measured / "
+        f"predicted = {cpu_ratio:.2f}"
+        if math.isfinite(cpu_ratio)
+        else ""
+    )
+    print(
+        f"verify: {row['particles']} particles, {row['steps']} steps (predicted {bill['steps']}): "
+        f"error {_err(error, measure, sc)}{' (estimated from f*)' if measure.richardson else ''}, "
+        f"{'within' if within else 'NOT within'} the target {_err(chosen['target'], measure, sc)} "
+        f"(predicted {_err(chosen['error'], measure, sc)}); wall {format_duration(row['wall_s'])}, predicted "
+        f"{format_duration(bill['wall_s'])}: measured / predicted = {ratio:.2f}{cpu} (load average "
+        f"{load_start:.2f} to {load_end:.2f}); status {row['status']}"
+    )
+    return dict(
+        error=error,
+        within_target=within,
+        wall_s=row["wall_s"],
+        cpu_s=row["cpu_s"],
+        steps=row["steps"],
+        particles=row["particles"],
+        wall_ratio=ratio,
+        cpu_ratio=cpu_ratio,
+        status=row["status"],
+        load_average=[load_start, load_end],
+    )

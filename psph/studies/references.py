@@ -21,6 +21,7 @@ Conduction errors are measured on material particles at least MARGIN_H smoothing
 wall (kernel truncation and the wall model are a different error from the one being converged); the
 Poiseuille error on every fluid particle (the no-slip wall is what that benchmark tests).
 """
+
 from __future__ import annotations
 
 import math
@@ -32,8 +33,8 @@ import numpy as np
 from psph.particles import FLUID
 from psph.physics import eos
 
-MARGIN_H = 3.0             # measure errors this many h away from the walls
-WALL_INFLUENCE = 1e-4      # erf case: allowed wall effect on the measured region, as a fraction of |dT|
+MARGIN_H = 3.0  # measure errors this many h away from the walls
+WALL_INFLUENCE = 1e-4  # erf case: allowed wall effect on the measured region, as a fraction of |dT|
 AXIS_TOL = 1e-12
 
 
@@ -106,8 +107,15 @@ def poiseuille_transient(y, t, height, body_force, nu, terms=200):
     u = body_force / (2.0 * nu) * y * (L - y)
     for n in range(terms):
         k = 2 * n + 1
-        u -= (4.0 * body_force * L * L / (nu * math.pi**3 * k**3) * np.sin(k * math.pi * y / L)
-              * math.exp(-(k * k) * math.pi**2 * nu * t / (L * L)))
+        u -= (
+            4.0
+            * body_force
+            * L
+            * L
+            / (nu * math.pi**3 * k**3)
+            * np.sin(k * math.pi * y / L)
+            * math.exp(-(k * k) * math.pi**2 * nu * t / (L * L))
+        )
     return u
 
 
@@ -141,13 +149,14 @@ def de_vahl_davis(Ra: float) -> dict:
 class Comparison:
     """How to score one run of a scene: exact(x, y, t) of the particle field `quantity` (in `units`)
     and the mask of particles measured."""
+
     exact: Callable
     description: str
-    margin: float                       # distance from the walls below which particles are not measured
-    extent: tuple                       # (Lx, Ly) of the material region
-    max_end_time: float = math.inf      # beyond it the reference no longer describes the scene
+    margin: float  # distance from the walls below which particles are not measured
+    extent: tuple  # (Lx, Ly) of the material region
+    max_end_time: float = math.inf  # beyond it the reference no longer describes the scene
     params: dict = field(default_factory=dict)
-    quantity: str = "T"                 # the particle field compared
+    quantity: str = "T"  # the particle field compared
     units: str = "C"
 
     def measured(self, x, y):
@@ -162,15 +171,16 @@ class Comparison:
         if not np.any(sel):
             return dict(err_max=math.nan, err_l2=math.nan, n_measured=0)
         diff = values[sel] - self.exact(x[sel], y[sel], t)
-        return dict(err_max=float(np.abs(diff).max()), err_l2=float(np.sqrt(np.mean(diff * diff))),
-                    n_measured=int(sel.sum()))
+        return dict(
+            err_max=float(np.abs(diff).max()), err_l2=float(np.sqrt(np.mean(diff * diff))), n_measured=int(sel.sum())
+        )
 
 
 @dataclass
 class Reference:
     name: str
     description: str
-    detect: Callable                    # (scene, layout) -> Comparison | None
+    detect: Callable  # (scene, layout) -> Comparison | None
 
 
 def _material_particles(layout):
@@ -218,7 +228,7 @@ def _detect_erf(scene, layout):
     n = (nx / norm, ny / norm)
     axis = 0 if abs(n[1]) <= AXIS_TOL else 1 if abs(n[0]) <= AXIS_TOL else None
     if axis is None:
-        return None     # an oblique interface meets the walls: the 1D solution does not hold there
+        return None  # an oblique interface meets the walls: the 1D solution does not hold there
     T_region, T_background = float(region["T"]), float(scene["initial"]["T"])
     # The lattice fixes where the initial step really is: halfway between the last particle
     # column on one side and the first on the other (a cell edge), not exactly at region.point.
@@ -243,9 +253,14 @@ def _detect_erf(scene, layout):
     def exact(x, y, t):
         return erf_half_planes(x, y, t, point, n, T_region, T_background, alpha)
 
-    return Comparison(exact, f"erf step: {T_region:g} | {T_background:g} C at {'xy'[axis]} = {interface:.6g} m, "
-                      f"alpha = {alpha:.4g} m^2/s", margin, layout.extent, max_end,
-                      dict(point=point, normal=n, T_region=T_region, T_background=T_background, alpha=alpha))
+    return Comparison(
+        exact,
+        f"erf step: {T_region:g} | {T_background:g} C at {'xy'[axis]} = {interface:.6g} m, alpha = {alpha:.4g} m^2/s",
+        margin,
+        layout.extent,
+        max_end,
+        dict(point=point, normal=n, T_region=T_region, T_background=T_background, alpha=alpha),
+    )
 
 
 def _detect_plate(scene, layout):
@@ -263,9 +278,14 @@ def _detect_plate(scene, layout):
     def exact(x, y, t):
         return plate_series(x, y, t, a, b, T_initial, T_wall, alpha)
 
-    return Comparison(exact, f"plate {a:.4g} x {b:.4g} m, {T_initial:g} C, edges {T_wall:g} C (Fourier series), "
-                      f"alpha = {alpha:.4g} m^2/s", MARGIN_H * layout.h, layout.extent, math.inf,
-                      dict(a=a, b=b, T_initial=T_initial, T_wall=T_wall, alpha=alpha))
+    return Comparison(
+        exact,
+        f"plate {a:.4g} x {b:.4g} m, {T_initial:g} C, edges {T_wall:g} C (Fourier series), alpha = {alpha:.4g} m^2/s",
+        MARGIN_H * layout.h,
+        layout.extent,
+        math.inf,
+        dict(a=a, b=b, T_initial=T_initial, T_wall=T_wall, alpha=alpha),
+    )
 
 
 def _detect_poiseuille(scene, layout):
@@ -277,13 +297,13 @@ def _detect_poiseuille(scene, layout):
     if any(walls[s]["type"] == "open" for s in ("bottom", "top")) or ph["boussinesq"]["beta"] > 0:
         return None
     if float(scene["initial"].get("settle_time", 0.0) or 0.0) > 0:
-        return None     # not started from rest at t = 0
+        return None  # not started from rest at t = 0
     F, gy = (float(g) for g in ph["gravity"])
     if F == 0.0 or gy != 0.0:
         return None
     reads_T = eos.REGISTRY[scene["eos"]["law"]].USES_TEMPERATURE
     if reads_T and ph["conduction"] and layout.T_range[0] != layout.T_range[1]:
-        return None     # a temperature-dependent pressure would drive a second flow
+        return None  # a temperature-dependent pressure would drive a second flow
     props = _uniform_properties(layout, ("mu", "rho0"))
     if props is None or props["mu"] <= 0:
         return None
@@ -293,9 +313,17 @@ def _detect_poiseuille(scene, layout):
         return poiseuille_transient(y, t, height, F, nu)
 
     u0 = F * height**2 / (8.0 * nu)
-    return Comparison(exact, f"plane Poiseuille from rest (Morris et al. 1997): gap {height:.4g} m, F = {F:.4g} m/s^2, "
-                      f"nu = {nu:.4g} m^2/s, steady peak u0 = {u0:.4g} m/s", 0.0, layout.extent, math.inf,
-                      dict(height=height, body_force=F, nu=nu, u0=u0), quantity="vx", units="m/s")
+    return Comparison(
+        exact,
+        f"plane Poiseuille from rest (Morris et al. 1997): gap {height:.4g} m, F = {F:.4g} m/s^2, "
+        f"nu = {nu:.4g} m^2/s, steady peak u0 = {u0:.4g} m/s",
+        0.0,
+        layout.extent,
+        math.inf,
+        dict(height=height, body_force=F, nu=nu, u0=u0),
+        quantity="vx",
+        units="m/s",
+    )
 
 
 REFERENCES = {

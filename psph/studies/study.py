@@ -16,6 +16,7 @@ reference's limit (for the erf case: before the adiabatic walls affect the measu
 Outputs (rank 0): OUT/study.csv (one row per run), OUT/study.png (error against wall time, log-log,
 Pareto front, observed order in dx per kernel and dt-safety), and the table on stdout.
 """
+
 from __future__ import annotations
 
 import csv
@@ -39,21 +40,47 @@ from psph import timestep
 # err_l2 = the worse relative velocity-maximum error
 CAVITY_COLUMNS = ("Nu", "err_Nu", "u_max", "err_u", "v_max", "err_v")
 
-COLUMNS = ("run", "dx", "h", "kernel", "dt_safety", "end_time", "particles", "material_particles", "ranks",
-           "steps", "dt_last", "wall_s", "cpu_s", "particle_steps_per_s", "reference", "err_max", "err_l2",
-           "err_centre_line", "n_measured", "status", "pareto") + CAVITY_COLUMNS
+COLUMNS = (
+    "run",
+    "dx",
+    "h",
+    "kernel",
+    "dt_safety",
+    "end_time",
+    "particles",
+    "material_particles",
+    "ranks",
+    "steps",
+    "dt_last",
+    "wall_s",
+    "cpu_s",
+    "particle_steps_per_s",
+    "reference",
+    "err_max",
+    "err_l2",
+    "err_centre_line",
+    "n_measured",
+    "status",
+    "pareto",
+) + CAVITY_COLUMNS
 ERROR_MEASURES = ("err_max", "err_l2", "err_centre_line")
-CAVITY_LABELS = {"err_max": "|Nu / Nu_ref - 1|", "err_l2": "max |u_max / ref - 1|, |v_max / ref - 1|",
-                 "err_centre_line": "-"}
+CAVITY_LABELS = {
+    "err_max": "|Nu / Nu_ref - 1|",
+    "err_l2": "max |u_max / ref - 1|, |v_max / ref - 1|",
+    "err_centre_line": "-",
+}
 
 
 def measure_labels(quantity="T"):
-    return {"err_max": f"max |{quantity} - {quantity}_exact|", "err_l2": "RMS (L2) error",
-            "err_centre_line": "centre-line max error"}
+    return {
+        "err_max": f"max |{quantity} - {quantity}_exact|",
+        "err_l2": "RMS (L2) error",
+        "err_centre_line": "centre-line max error",
+    }
 
 
-UNSTABLE_MARGIN = 0.01   # T leaving the initial range by this fraction of it breaks the maximum principle
-PARETO_TIE = 0.01        # errors within 1 % count as equal when deciding which runs dominate
+UNSTABLE_MARGIN = 0.01  # T leaving the initial range by this fraction of it breaks the maximum principle
+PARETO_TIE = 0.01  # errors within 1 % count as equal when deciding which runs dominate
 
 
 # --------------------------------------------------------------------------- options
@@ -92,7 +119,8 @@ def safety_keys(scene):
         return ("conduction",)
     from psph.parallel import Comm
     from psph.simulation import Simulation
-    quick = dict(scene, initial=dict(scene["initial"], settle_time=0.0))   # the limits at t = 0 suffice
+
+    quick = dict(scene, initial=dict(scene["initial"], settle_time=0.0))  # the limits at t = 0 suffice
     name, _ = timestep.binding(Simulation(quick, Comm.local()).state.limits)
     return ("viscous",) if name == "viscous" else ("cfl", "force")
 
@@ -121,8 +149,10 @@ def build_ladder(case, overrides, dxs, kernels, safeties):
     base = load_scene(case, overrides)
     keys = safety_keys(base)
     if float(base["time"].get("dt", 0.0) or 0.0) > 0 and safeties:
-        raise PsphError(f"--dt-safety: the scene has a fixed time.dt = {base['time']['dt']:g} s, so the "
-                        f"safety constants do nothing; add --set time.dt=0 for automatic steps")
+        raise PsphError(
+            f"--dt-safety: the scene has a fixed time.dt = {base['time']['dt']:g} s, so the "
+            f"safety constants do nothing; add --set time.dt=0 for automatic steps"
+        )
     dxs = dxs or [float(base["particles"]["dx"])]
     kernels = kernels or [base["particles"]["kernel"]]
     safeties = safeties or [float(base["time"][keys[0]])]
@@ -144,12 +174,16 @@ def choose_end_time(case, base, keys, settings, overrides, requested, say):
         if requested <= 0:
             raise PsphError(f"--end-time: must be > 0 (got {requested})")
         if requested > limit:
-            say(f"note: --end-time {requested:g} s is past the {name} reference's limit {limit:.4g} s "
-                f"(the walls reach the measured region): errors include the wall effect")
+            say(
+                f"note: --end-time {requested:g} s is past the {name} reference's limit {limit:.4g} s "
+                f"(the walls reach the measured region): errors include the wall effect"
+            )
         return requested
     if scene_end > limit:
-        say(f"note: end time {limit:.4g} s instead of the scene's {scene_end:g} s: later, the walls affect "
-            f"the {name} reference's measured region (set --end-time to choose)")
+        say(
+            f"note: end time {limit:.4g} s instead of the scene's {scene_end:g} s: later, the walls affect "
+            f"the {name} reference's measured region (set --end-time to choose)"
+        )
         return limit
     return scene_end
 
@@ -181,23 +215,38 @@ def _centre_line_errors(comparison, x, y, values, t, dx):
 
 def run_one(index, setting, case, keys, overrides, end_time, comm, out_dir):
     from psph.simulation import Simulation
+
     scene = load_scene_with(case, overrides, setting, keys, end_time)
     run_dir = os.path.join(out_dir, "runs", setting.tag())
     sim = Simulation(scene, comm, out_dir=run_dir)
-    found = find_reference(scene, build_layout(scene))       # the Simulation keeps only its strip
-    T_lo, T_hi = sim.layout.T_range                          # fixed walls and bodies bound T too
+    found = find_reference(scene, build_layout(scene))  # the Simulation keeps only its strip
+    T_lo, T_hi = sim.layout.T_range  # fixed walls and bodies bound T too
     status = "ok"
     try:
         sim.run()
     except BlowUp:
-        status = "blow-up"   # run.json in the run's directory has the message
+        status = "blow-up"  # run.json in the run's directory has the message
     wall, cpu = (float(v) for v in comm.max_array([sim.wall_seconds, sim.cpu_seconds]))
     fields = _gather_material(sim, comm, found[1].quantity if found else "T")
-    row = dict(run=index, dx=setting.dx, h=sim.layout.h, kernel=setting.kernel, dt_safety=setting.safety,
-               end_time=sim.state.t, particles=sim.n_total, material_particles=sim.counts["fluid"],
-               ranks=comm.size, steps=sim.steps_run, dt_last=sim.state.dt, wall_s=wall, cpu_s=cpu,
-               particle_steps_per_s=sim.n_total * sim.steps_run / max(wall, 1e-12),
-               reference=found[0] if found else "", status=status, pareto="")
+    row = dict(
+        run=index,
+        dx=setting.dx,
+        h=sim.layout.h,
+        kernel=setting.kernel,
+        dt_safety=setting.safety,
+        end_time=sim.state.t,
+        particles=sim.n_total,
+        material_particles=sim.counts["fluid"],
+        ranks=comm.size,
+        steps=sim.steps_run,
+        dt_last=sim.state.dt,
+        wall_s=wall,
+        cpu_s=cpu,
+        particle_steps_per_s=sim.n_total * sim.steps_run / max(wall, 1e-12),
+        reference=found[0] if found else "",
+        status=status,
+        pareto="",
+    )
     for k in ERROR_MEASURES + ("n_measured",) + CAVITY_COLUMNS:
         row[k] = math.nan if k != "n_measured" else 0
     if comm.rank == 0:
@@ -213,15 +262,24 @@ def run_one(index, setting, case, keys, overrides, end_time, comm, out_dir):
         cavity = cavity_reference(scene)
         if cavity is not None:
             m = cavity.score(os.path.join(run_dir, "snapshots.h5"))
-            row.update(reference=cavity.name, Nu=m["Nu_hot"], err_Nu=m["err_Nu"], u_max=m["u_max"],
-                       err_u=m["err_u"], v_max=m["v_max"], err_v=m["err_v"], err_max=abs(m["err_Nu"]),
-                       err_l2=max(abs(m["err_u"]), abs(m["err_v"])))
+            row.update(
+                reference=cavity.name,
+                Nu=m["Nu_hot"],
+                err_Nu=m["err_Nu"],
+                u_max=m["u_max"],
+                err_u=m["err_u"],
+                v_max=m["v_max"],
+                err_v=m["err_v"],
+                err_max=abs(m["err_Nu"]),
+                err_l2=max(abs(m["err_u"]), abs(m["err_v"])),
+            )
     return row
 
 
 def warm_up(case, keys, overrides, settings, comm):
     """Load (or compile) every Numba kernel before timing: one 2-step run of the cheapest setting."""
     from psph.simulation import Simulation
+
     cheapest = max(settings, key=lambda s: s.dx)
     scene = load_scene_with(case, overrides, cheapest, keys)
     scene["time"]["max_steps"] = 2
@@ -284,11 +342,20 @@ def _cell(v):
 def result_table(units="C"):
     """(column, heading, format) of the printed table, errors in `units`."""
     return (
-        ("run", "run", "{}"), ("dx", "dx [m]", "{:.5g}"), ("kernel", "kernel", "{}"),
-        ("dt_safety", "dt-safety", "{:g}"), ("particles", "particles", "{}"), ("steps", "steps", "{}"),
-        ("wall_s", "wall [s]", "{:.3g}"), ("particle_steps_per_s", "p-steps/s", "{:.3g}"),
-        ("err_max", f"err max [{units}]", "{:.4g}"), ("err_l2", f"err L2 [{units}]", "{:.4g}"),
-        ("err_centre_line", f"err centre [{units}]", "{:.4g}"), ("status", "status", "{}"), ("pareto", "pareto", "{}"))
+        ("run", "run", "{}"),
+        ("dx", "dx [m]", "{:.5g}"),
+        ("kernel", "kernel", "{}"),
+        ("dt_safety", "dt-safety", "{:g}"),
+        ("particles", "particles", "{}"),
+        ("steps", "steps", "{}"),
+        ("wall_s", "wall [s]", "{:.3g}"),
+        ("particle_steps_per_s", "p-steps/s", "{:.3g}"),
+        ("err_max", f"err max [{units}]", "{:.4g}"),
+        ("err_l2", f"err L2 [{units}]", "{:.4g}"),
+        ("err_centre_line", f"err centre [{units}]", "{:.4g}"),
+        ("status", "status", "{}"),
+        ("pareto", "pareto", "{}"),
+    )
 
 
 TABLE = result_table()
@@ -296,15 +363,26 @@ TABLE = result_table()
 
 # the cavity's rows: its measures instead of temperature errors (relative errors in %)
 CAVITY_TABLE = TABLE[:8] + (
-    ("Nu", "Nu", "{:.4f}"), ("err_Nu", "Nu err [%]", "{:+.2%}"), ("u_max", "u_max", "{:.3f}"),
-    ("err_u", "u err [%]", "{:+.2%}"), ("v_max", "v_max", "{:.3f}"), ("err_v", "v err [%]", "{:+.2%}"),
-    ("status", "status", "{}"), ("pareto", "pareto", "{}"))
+    ("Nu", "Nu", "{:.4f}"),
+    ("err_Nu", "Nu err [%]", "{:+.2%}"),
+    ("u_max", "u_max", "{:.3f}"),
+    ("err_u", "u err [%]", "{:+.2%}"),
+    ("v_max", "v_max", "{:.3f}"),
+    ("err_v", "v err [%]", "{:+.2%}"),
+    ("status", "status", "{}"),
+    ("pareto", "pareto", "{}"),
+)
 
 
 def format_table(rows, table=TABLE):
     head = [h for _, h, _ in table]
-    text = [["-" if isinstance(r[c], float) and math.isnan(r[c]) else fmt.format(r[c]).replace("%", "")
-             for c, _, fmt in table] for r in rows]
+    text = [
+        [
+            "-" if isinstance(r[c], float) and math.isnan(r[c]) else fmt.format(r[c]).replace("%", "")
+            for c, _, fmt in table
+        ]
+        for r in rows
+    ]
     widths = [max(len(h), *(len(t[i]) for t in text)) for i, h in enumerate(head)]
     lines = ["  ".join(h.rjust(w) for h, w in zip(head, widths))]
     lines += ["  ".join(c.rjust(w) for c, w in zip(t, widths)) for t in text]
@@ -318,6 +396,7 @@ SAFETY_MARKERS = ("o", "s", "^", "D", "v", "P")
 def _tidy_log_axis(axis, values):
     """Plain-number tick labels; label the 2 and 5 minor ticks only when the data span under 1.5 decades."""
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
     plain = FuncFormatter(lambda v, _: f"{v:g}")
     axis.set_major_formatter(plain)
     values = [v for v in values if v > 0 and math.isfinite(v)]
@@ -359,25 +438,60 @@ def plot_study(path, rows, case, reference_text, end_time, ranks, quantity="T", 
         handles = []
         for kernel, safety in groups:
             pts = sorted((r for r in ok if (r["kernel"], r["dt_safety"]) == (kernel, safety)), key=lambda r: -r["dx"])
-            ax.loglog([r["wall_s"] for r in pts], [r[measure] for r in pts], linestyle=":", linewidth=1.0,
-                      marker=marker_of[safety], ms=8, color=colour_of(kernel), markeredgecolor="black",
-                      markeredgewidth=0.6)
+            ax.loglog(
+                [r["wall_s"] for r in pts],
+                [r[measure] for r in pts],
+                linestyle=":",
+                linewidth=1.0,
+                marker=marker_of[safety],
+                ms=8,
+                color=colour_of(kernel),
+                markeredgecolor="black",
+                markeredgewidth=0.6,
+            )
             p = orders.get((kernel, safety))
             label = f"{kernel}, dt-safety {safety:g}" + (f": order {p:.2f}" if p is not None else "")
-            handles.append(Line2D([], [], color=colour_of(kernel), marker=marker_of[safety], linestyle=":",
-                                  ms=8, markeredgecolor="black", markeredgewidth=0.6, label=label))
-            below = safeties.index(safety) % 2 == 1   # alternate label sides so groups do not overlap
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    color=colour_of(kernel),
+                    marker=marker_of[safety],
+                    linestyle=":",
+                    ms=8,
+                    markeredgecolor="black",
+                    markeredgewidth=0.6,
+                    label=label,
+                )
+            )
+            below = safeties.index(safety) % 2 == 1  # alternate label sides so groups do not overlap
             for r in pts:
-                ax.annotate(f"{r['dx'] * 1e3:.3g}", (r["wall_s"], r[measure]), textcoords="offset points",
-                            xytext=(6, -12 if below else 5), fontsize=8, color="0.25")
+                ax.annotate(
+                    f"{r['dx'] * 1e3:.3g}",
+                    (r["wall_s"], r[measure]),
+                    textcoords="offset points",
+                    xytext=(6, -12 if below else 5),
+                    fontsize=8,
+                    color="0.25",
+                )
         front = pareto_front(rows, measure)
         if front:
             fw = [rows[i]["wall_s"] for i in front]
             fe = [rows[i][measure] for i in front]
             ax.step(fw, fe, where="post", color="black", linewidth=1.2, alpha=0.55, zorder=0)
             ax.plot(fw, fe, "o", ms=15, markerfacecolor="none", markeredgecolor="black", alpha=0.5)
-            handles.append(Line2D([], [], color="black", alpha=0.55, marker="o", ms=12, markerfacecolor="none",
-                                  label="Pareto front (wall time, error)"))
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    color="black",
+                    alpha=0.55,
+                    marker="o",
+                    ms=12,
+                    markerfacecolor="none",
+                    label="Pareto front (wall time, error)",
+                )
+            )
         _tidy_log_axis(ax.xaxis, [r["wall_s"] for r in ok])
         _tidy_log_axis(ax.yaxis, [r[measure] for r in ok])
         ax.margins(x=0.12, y=0.08)
@@ -385,19 +499,34 @@ def plot_study(path, rows, case, reference_text, end_time, ranks, quantity="T", 
         ax.set_ylabel(labels[measure] + ("" if cavity else f" [{'°C' if units == 'C' else units}]"))
         ax.set_title(labels[measure] + "  (labels: dx in mm)", fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(handles=handles, fontsize=8.5, loc="best", framealpha=0.9,
-                  title="order = slope of log error vs log dx", title_fontsize=8)
-    fig.suptitle(f"psph study: {case} to t = {end_time:.4g} s on {ranks} rank(s)"
-                 + (f"\nreference: {reference_text}" if reference_text else ""), fontsize=11)
+        ax.legend(
+            handles=handles,
+            fontsize=8.5,
+            loc="best",
+            framealpha=0.9,
+            title="order = slope of log error vs log dx",
+            title_fontsize=8,
+        )
+    fig.suptitle(
+        f"psph study: {case} to t = {end_time:.4g} s on {ranks} rank(s)"
+        + (f"\nreference: {reference_text}" if reference_text else ""),
+        fontsize=11,
+    )
     unstable = [r for r in rows if r["status"] != "ok"]
     bottom = 0.0
     if unstable:
         import textwrap
+
         groups = {}
         for r in unstable:
             groups.setdefault((r["kernel"], r["dt_safety"]), []).append(f"{r['dx'] * 1e3:.3g}")
-        note = textwrap.fill("not shown (" + "/".join(sorted({r["status"] for r in unstable})) + "): " + "; ".join(
-            f"{k}, dt-safety {s:g} at dx {', '.join(d)} mm" for (k, s), d in groups.items()), 170)
+        note = textwrap.fill(
+            "not shown ("
+            + "/".join(sorted({r["status"] for r in unstable}))
+            + "): "
+            + "; ".join(f"{k}, dt-safety {s:g} at dx {', '.join(d)} mm" for (k, s), d in groups.items()),
+            170,
+        )
         fig.text(0.5, 0.01, note, ha="center", va="bottom", fontsize=8, color="firebrick")
         bottom = 0.03 + 0.025 * note.count("\n")
     fig.tight_layout(rect=(0.0, bottom, 1.0, 1.0))
@@ -419,10 +548,13 @@ def run_study(args, comm):
 
     base, keys, settings = build_ladder(args.scene, overrides, dxs, kernels, safeties)
     from psph.io.paths import output_root
+
     out = comm.root_verdict(output_root, args.out, base["name"], "study-")
     end_time = choose_end_time(args.scene, base, keys, settings, overrides, args.end_time, say)
-    say(f"psph study {base['name']}: {len(settings)} runs (dx x kernel x dt-safety on time.{'/'.join(keys)}) "
-        f"to t = {end_time:.4g} s on {comm.size} rank(s), output in {out}")
+    say(
+        f"psph study {base['name']}: {len(settings)} runs (dx x kernel x dt-safety on time.{'/'.join(keys)}) "
+        f"to t = {end_time:.4g} s on {comm.size} rank(s), output in {out}"
+    )
     warm_up(args.scene, keys, overrides, settings, comm)
     rows, reference_text, quantity, units = [], "", "T", "C"
     for i, st in enumerate(settings):
@@ -438,15 +570,18 @@ def run_study(args, comm):
             err = f", Nu {row['err_Nu']:+.2%}, u_max {row['err_u']:+.2%}, v_max {row['err_v']:+.2%}"
         else:
             err = f", err max {row['err_max']:.4g} {units}" if math.isfinite(row["err_max"]) else ""
-        say(f"  [{i + 1}/{len(settings)}] dx {st.dx:.6g} m, {st.kernel}, dt-safety {st.safety:g}: "
-            f"{row['particles']} particles, {row['steps']} steps, {row['wall_s']:.3g} s{err} ({row['status']})")
+        say(
+            f"  [{i + 1}/{len(settings)}] dx {st.dx:.6g} m, {st.kernel}, dt-safety {st.safety:g}: "
+            f"{row['particles']} particles, {row['steps']} steps, {row['wall_s']:.3g} s{err} ({row['status']})"
+        )
     if comm.rank == 0:
         for i in pareto_front(rows):
             rows[i]["pareto"] = "yes"
         os.makedirs(out, exist_ok=True)
         write_csv(os.path.join(out, "study.csv"), rows)
-        png = plot_study(os.path.join(out, "study.png"), rows, base["name"], reference_text, end_time, comm.size,
-                         quantity, units)
+        png = plot_study(
+            os.path.join(out, "study.png"), rows, base["name"], reference_text, end_time, comm.size, quantity, units
+        )
         print(format_table(rows, CAVITY_TABLE if cavity_reference(base) else result_table(units)))
         if reference_text:
             print(f"reference: {reference_text}")
@@ -454,8 +589,10 @@ def run_study(args, comm):
                 orders = observed_orders(rows, measure)
                 if orders:
                     label = (CAVITY_LABELS if cavity_reference(base) else measure_labels(quantity))[measure]
-                    print(f"observed order in dx ({label}): " +
-                          ", ".join(f"{k} dt-safety {s:g}: {p:.2f}" for (k, s), p in sorted(orders.items())))
+                    print(
+                        f"observed order in dx ({label}): "
+                        + ", ".join(f"{k} dt-safety {s:g}: {p:.2f}" for (k, s), p in sorted(orders.items()))
+                    )
         else:
             print("no analytic reference for this scene: cost only")
         print(f"output: {os.path.join(out, 'study.csv')}, {png}, runs in {os.path.join(out, 'runs')}/")

@@ -16,6 +16,7 @@ on the fluid of the last good snapshot (at snapshot_t; before the blow-up if the
   y_mass                       height of the fluid's centre of mass (lower = compacted)
   rho_bottom_top               mean rho of the lowest fifth of the fluid / of the highest fifth
 """
+
 from __future__ import annotations
 
 import csv
@@ -29,9 +30,8 @@ import numpy as np
 from psph.errors import BlowUp, PsphError, SceneError
 from psph.particles import FLUID
 
-METRICS = ("max_speed", "kinetic_energy", "rho_err_max", "rho_err_mean", "centre_of_heat", "y_mass",
-           "rho_bottom_top")
-SHORT_NAMES = {"p_background": "p_b"}   # in panel titles
+METRICS = ("max_speed", "kinetic_energy", "rho_err_max", "rho_err_mean", "centre_of_heat", "y_mass", "rho_bottom_top")
+SHORT_NAMES = {"p_background": "p_b"}  # in panel titles
 RUN_COLUMNS = ("status", "time", "steps", "wall_s", "snapshot_t")
 
 
@@ -56,16 +56,20 @@ def fluid_measures(fields) -> dict:
     order = np.argsort(y, kind="stable")
     fifth = max(1, len(y) // 5)
     bottom, top = ratio[order[:fifth]], ratio[order[-fifth:]]
-    return dict(max_speed=float(np.sqrt(speed2.max(initial=0.0))),
-                kinetic_energy=float(0.5 * np.sum(m * speed2)),
-                rho_err_max=float(err.max(initial=0.0)), rho_err_mean=float(err.mean()) if len(err) else 0.0,
-                centre_of_heat=centre_of_heat(y, T),
-                y_mass=float(np.sum(m * y) / np.sum(m)) if len(y) else float("nan"),
-                rho_bottom_top=float(bottom.mean() / top.mean()) if len(y) else float("nan"))
+    return dict(
+        max_speed=float(np.sqrt(speed2.max(initial=0.0))),
+        kinetic_energy=float(0.5 * np.sum(m * speed2)),
+        rho_err_max=float(err.max(initial=0.0)),
+        rho_err_mean=float(err.mean()) if len(err) else 0.0,
+        centre_of_heat=centre_of_heat(y, T),
+        y_mass=float(np.sum(m * y) / np.sum(m)) if len(y) else float("nan"),
+        rho_bottom_top=float(bottom.mean() / top.mean()) if len(y) else float("nan"),
+    )
 
 
 def snapshot_measures(h5path, index=-1) -> dict:
     from psph.io.snapshots import read_snapshot
+
     fields, attrs = read_snapshot(h5path, index)
     return dict(fluid_measures(fields), time=float(attrs["time"]), step=int(attrs["step"]))
 
@@ -107,11 +111,16 @@ def sweep_axis(overrides, sweeps) -> tuple[list[str], str, list[str]]:
         else:
             fixed.append(item)
     if not axes:
-        raise PsphError("sweep: no sweep axis; give one key several values, e.g. --set eos.gamma=1,2,4,7 "
-                        "(or --sweep eos.gamma=1,2,4,7)")
+        raise PsphError(
+            "sweep: no sweep axis; give one key several values, e.g. --set eos.gamma=1,2,4,7 "
+            "(or --sweep eos.gamma=1,2,4,7)"
+        )
     if len(axes) > 1:
-        raise PsphError("sweep: only one key can vary per sweep (got " + ", ".join(k for k, _, _ in axes) +
-                        "); run one sweep per key, or fix the others with single values")
+        raise PsphError(
+            "sweep: only one key can vary per sweep (got "
+            + ", ".join(k for k, _, _ in axes)
+            + "); run one sweep per key, or fix the others with single values"
+        )
     key, text, _ = axes[0]
     values = split_values(text)
     if any(not v for v in values):
@@ -167,36 +176,51 @@ def figure_name(stem: str, field: str) -> str:
 def run_variant(scene, comm, out_dir, progress=False) -> dict:
     """One ordinary run; a blow-up is recorded, not raised (its last good snapshot is kept)."""
     from psph.simulation import Simulation
+
     sim = Simulation(scene, comm, out_dir=out_dir, progress=progress)
     status, message = "ok", ""
     try:
         sim.run()
     except BlowUp as exc:
         status, message = "blow-up", str(exc)
-    return dict(status=status, message=message, time=sim.state.t, steps=sim.steps_run, wall_s=sim.wall_seconds,
-                particles=sim.n_total)
+    return dict(
+        status=status,
+        message=message,
+        time=sim.state.t,
+        steps=sim.steps_run,
+        wall_s=sim.wall_seconds,
+        particles=sim.n_total,
+    )
 
 
 def previous_run(run_dir) -> dict:
     """The result of a run already in run_dir (from its run.json), for --plot-only."""
     import json
+
     path = os.path.join(run_dir, "run.json")
     try:
         with open(path, encoding="utf-8") as f:
             log = json.load(f)
     except (OSError, ValueError):
         raise PsphError(f"{path}: no finished run here; run the sweep without --plot-only first") from None
-    return dict(status=log.get("status", "?"), message=log.get("message", ""), time=float(log["simulated_time"]),
-                steps=int(log["steps"]), wall_s=float(log["wall_seconds"]),
-                particles=int(log.get("particles", {}).get("total", 0)))
+    return dict(
+        status=log.get("status", "?"),
+        message=log.get("message", ""),
+        time=float(log["simulated_time"]),
+        steps=int(log["steps"]),
+        wall_s=float(log["wall_seconds"]),
+        particles=int(log.get("particles", {}).get("total", 0)),
+    )
 
 
 def format_table(rows, columns, units=None) -> str:
     """Rows as aligned text; a column named in `units` is headed "name [unit]"."""
+
     def cell(v):
         if isinstance(v, float):
             return f"{v:.4g}"
         return str(v)
+
     units = units or {}
     header = [f"{c} [{units[c]}]" if c in units else c for c in columns]
     table = [header] + [[cell(r.get(c, "")) for c in columns] for r in rows]
@@ -224,13 +248,16 @@ def run_sweep(args, comm) -> int:
             raise SceneError(exc.path, f"{exc.message} (sweep value {key}={value})") from None
         scenes.append(apply_end_time(scene, args.end_time))
     from psph.io.paths import output_root
+
     name = scenes[0]["name"]
     out = comm.root_verdict(output_root, args.out, f"{name}-{short_key(key)}", "sweep-")
     dirs = [os.path.join(out, variant_dir(key, v)) for v in values]
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
-        print(f"sweep {name}: {key} = {', '.join(values)} ({len(values)} runs on {comm.size} rank(s)) -> {out}",
-              flush=True)
+        print(
+            f"sweep {name}: {key} = {', '.join(values)} ({len(values)} runs on {comm.size} rank(s)) -> {out}",
+            flush=True,
+        )
     rows = []
     t0 = time.perf_counter()
     for value, scene, run_dir in zip(values, scenes, dirs):
@@ -241,22 +268,27 @@ def run_sweep(args, comm) -> int:
         if comm.rank == 0:
             row = dict(variant=os.path.basename(run_dir), key=key, value=value, **result)
             row.update(snapshot_measures(os.path.join(run_dir, "snapshots.h5")))
-            row["snapshot_t"], row["time"] = row["time"], result["time"]   # measured at / run reached
+            row["snapshot_t"], row["time"] = row["time"], result["time"]  # measured at / run reached
             rows.append(row)
             note = f" ({result['message']})" if result["status"] != "ok" else ""
-            print(f"  {key} = {value}: {result['status']} at t = {result['time']:.4g} s, {result['steps']} steps, "
-                  f"{result['wall_s']:.1f} s{note}", flush=True)
+            print(
+                f"  {key} = {value}: {result['status']} at t = {result['time']:.4g} s, {result['steps']} steps, "
+                f"{result['wall_s']:.1f} s{note}",
+                flush=True,
+            )
     if comm.rank != 0:
         return 0
     columns = ("variant",) + RUN_COLUMNS + METRICS
     write_csv(os.path.join(out, "sweep.csv"), rows, ("key", "value") + columns)
     from psph.io.plots import plot_grid
+
     items = []
     for value, scene, run_dir, row in zip(values, scenes, dirs, rows):
         title = panel_title(scene, key, value) + ("  [blow-up]" if row["status"] != "ok" else "")
         items.append((os.path.join(run_dir, "snapshots.h5"), title))
-    png = plot_grid(items, os.path.join(out, figure_name("sweep", args.field)), field=args.field,
-                    ncols=min(len(items), 4))
+    png = plot_grid(
+        items, os.path.join(out, figure_name("sweep", args.field)), field=args.field, ncols=min(len(items), 4)
+    )
     print(format_table(rows, columns))
     print(f"sweep: {len(rows)} runs in {time.perf_counter() - t0:.1f} s; {out}/sweep.csv, {png}")
     blown = [r["variant"] for r in rows if r["status"] != "ok"]

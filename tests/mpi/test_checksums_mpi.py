@@ -1,4 +1,5 @@
 """The bitwise regression checksums on 2 ranks: the same digests as the 1-rank reference."""
+
 import shutil
 import tempfile
 

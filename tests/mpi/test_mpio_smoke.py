@@ -3,6 +3,7 @@
 Runs only under MPI (`mpiexec -n 2 python -m pytest --with-mpi tests/mpi -m mpio`) and
 skips where h5py was built without MPI (the plain .venv), so it passes in both venvs.
 """
+
 import numpy as np
 import pytest
 
@@ -37,7 +38,7 @@ def test_collective_mpio_write_and_read_back(comm, shared_path):
     with h5py.File(shared_path, "w", driver="mpio", comm=comm) as f:
         dset = f.create_dataset("x", shape=(size * SLICE,), dtype="f8")  # collective
         with dset.collective:
-            dset[rank * SLICE:(rank + 1) * SLICE] = mine
+            dset[rank * SLICE : (rank + 1) * SLICE] = mine
     comm.Barrier()
 
     with h5py.File(shared_path, "r", driver="mpio", comm=comm) as f:

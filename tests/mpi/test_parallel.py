@@ -6,6 +6,7 @@ The 1-rank reference of each comparison runs in-process on every rank with Comm(
 the 2-rank run uses Comm(COMM_WORLD). Assertions come after the last collective of a test,
 so a failing rank reports instead of leaving its peer waiting.
 """
+
 import json
 import os
 import shutil
@@ -29,8 +30,13 @@ PIPE = str(SCENES / "pipe-small.toml")
 SLOSH = str(SCENES / "slosh-small.toml")
 COMPARED = ("x", "y", "vx", "vy", "T", "p", "rho", "U", "m", "kind")
 # the Poiseuille scene pushed ten times harder: the fluid moves most of a period, across the seam
-PERIODIC_FAST = ("particles.dx=1e-4", "eos.c0=2.5e-2", "physics.gravity=[2e-3, 0.0]", "time.end=3.0",
-                 "time.output_interval=0.5")
+PERIODIC_FAST = (
+    "particles.dx=1e-4",
+    "eos.c0=2.5e-2",
+    "physics.gravity=[2e-3, 0.0]",
+    "time.end=3.0",
+    "time.output_interval=0.5",
+)
 
 world = MPI.COMM_WORLD
 
@@ -74,16 +80,19 @@ def differences(ref_h5, par_h5):
         if attrs_b["ranks"] != world.size:
             problems.append(f"Step#{index}: written by {attrs_b['ranks']} ranks")
         if (attrs_a["time"], attrs_a["step"]) != (attrs_b["time"], attrs_b["step"]):
-            problems.append(f"Step#{index}: time/step {attrs_a['time'], attrs_a['step']} vs "
-                            f"{attrs_b['time'], attrs_b['step']}")
+            problems.append(
+                f"Step#{index}: time/step {attrs_a['time'], attrs_a['step']} vs {attrs_b['time'], attrs_b['step']}"
+            )
         if not np.array_equal(a["id"], b["id"]):
             problems.append(f"Step#{index}: particle ids differ")
             continue
         for name in COMPARED:
             if not np.array_equal(a[name], b[name]):
                 bad = np.nonzero(a[name] != b[name])[0]
-                problems.append(f"Step#{index} {name}: {len(bad)} particles differ, first id {a['id'][bad[0]]}: "
-                                f"{a[name][bad[0]]!r} vs {b[name][bad[0]]!r}")
+                problems.append(
+                    f"Step#{index} {name}: {len(bad)} particles differ, first id {a['id'][bad[0]]}: "
+                    f"{a[name][bad[0]]!r} vs {b[name][bad[0]]!r}"
+                )
     return problems
 
 
@@ -102,11 +111,15 @@ def owned_counts(sim):
 
 # --- the same bits on 1 and 2 ranks -------------------------------------------------------------
 @pytest.mark.mpi(min_size=2)
-@pytest.mark.parametrize("scene", [
-    ("demo", ["time.end=3.0", "time.output_interval=0.5"]),                 # moving, heated: ~310 steps
-    ("solid-conduction", ["time.end=20.0", "time.output_interval=2.0"]),    # conduction only: ~250 steps
-    ("poiseuille", list(PERIODIC_FAST)),                                      # periodic x: ~1 400 steps
-], ids=["demo", "solid-conduction", "poiseuille"])
+@pytest.mark.parametrize(
+    "scene",
+    [
+        ("demo", ["time.end=3.0", "time.output_interval=0.5"]),  # moving, heated: ~310 steps
+        ("solid-conduction", ["time.end=20.0", "time.output_interval=2.0"]),  # conduction only: ~250 steps
+        ("poiseuille", list(PERIODIC_FAST)),  # periodic x: ~1 400 steps
+    ],
+    ids=["demo", "solid-conduction", "poiseuille"],
+)
 def test_snapshots_bitwise_equal_on_one_and_two_ranks(scene, shared_dir, rank_dir):
     ref, par, diffs = one_vs_two_ranks(scene, shared_dir, rank_dir)
     assert ref.steps_run == par.steps_run >= 200
@@ -126,7 +139,7 @@ def test_periodic_ring_on_two_ranks(shared_dir, rank_dir):
     assert all(min(s["halo"]) > 0 for s in stats), stats
     assert all(s["migrated"] > 0 for s in stats), stats
     assert min(ref.domain.halo_sizes) > 0
-    assert ref.domain.halo_bytes == 0          # alone on the ring: the halos are copies, nothing is sent
+    assert ref.domain.halo_bytes == 0  # alone on the ring: the halos are copies, nothing is sent
 
 
 # --- migration ----------------------------------------------------------------------------------
@@ -153,7 +166,7 @@ def test_migration_conserves_particles_and_keeps_bits(shared_dir, rank_dir):
         snap, _ = read_snapshot(h5, index)
         np.testing.assert_array_equal(snap["id"], np.arange(n))
         np.testing.assert_array_equal(snap["kind"], first["kind"])
-        np.testing.assert_array_equal(snap["m"], first["m"])        # so total mass is exactly the same
+        np.testing.assert_array_equal(snap["m"], first["m"])  # so total mass is exactly the same
     # the rebalancer kept up with the migration (checked every 50 steps)
     assert counts.max() <= 1.10 * counts.min(), counts
 
@@ -167,14 +180,14 @@ class HaloAudit:
     def __init__(self, sim):
         self.sim, self.problems, self.events = sim, [], []
         self.fresh0 = set(ALL_FIELDS) - set(sim.pipeline.stale)
-        self.update_rows = 0       # sum over update_halo calls of halo rows x fields refreshed
-        self.update_bytes = 0      # what the domain counted as sent by those calls
+        self.update_rows = 0  # sum over update_halo calls of halo rows x fields refreshed
+        self.update_bytes = 0  # what the domain counted as sent by those calls
         domain = sim.domain
         original_update = domain.update_halo
 
         def update_halo(P, fields):
             s = sim.state
-            halo = np.r_[0:s.i0, s.i1:len(P)]
+            halo = np.r_[0 : s.i0, s.i1 : len(P)]
             before = {f: P[f][halo].copy() for f in P.arrays}
             bytes0 = domain.halo_bytes
             original_update(P, fields)
@@ -194,6 +207,7 @@ class HaloAudit:
             self.events.append(("stage", stage))
             self.check_halo(s, stage)
             run(s)
+
         return audited
 
     def check_halo(self, s, stage):
@@ -201,11 +215,11 @@ class HaloAudit:
         if not fields:
             return
         P = s.P
-        owned = {f: P[f][s.i0:s.i1] for f in ["id"] + fields}
+        owned = {f: P[f][s.i0 : s.i1] for f in ["id"] + fields}
         parts = world.allgather(owned)
         ids = np.concatenate([p["id"] for p in parts])
         order = np.argsort(ids)
-        halo = np.r_[0:s.i0, s.i1:len(P)]
+        halo = np.r_[0 : s.i0, s.i1 : len(P)]
         where = order[np.searchsorted(ids, P["id"][halo], sorter=order)]
         for f in fields:
             owner_values = np.concatenate([p[f] for p in parts])[where]
@@ -221,8 +235,9 @@ class HaloAudit:
                 if nxt is None or not set(item) <= set(nxt.halo_reads):
                     out.append(f"exchange of {item} not read by the next stage")
                 if set(item) & fresh:
-                    out.append(f"exchange of already fresh {sorted(set(item) & fresh)} before "
-                               f"{nxt.name if nxt else '?'}")
+                    out.append(
+                        f"exchange of already fresh {sorted(set(item) & fresh)} before {nxt.name if nxt else '?'}"
+                    )
                 fresh |= set(item)
             else:
                 fresh = set(PERSISTENT) if item.rebuilds_halo else fresh - set(item.writes)
@@ -230,11 +245,14 @@ class HaloAudit:
 
 
 @pytest.mark.mpi(min_size=2)
-@pytest.mark.parametrize("scene", [("demo", ["time.end=0.3"]), ("solid-conduction", ["time.end=1.0"]),
-                                   (PIPE, ["time.end=0.15"])], ids=["demo", "solid-conduction", "pipe"])
+@pytest.mark.parametrize(
+    "scene",
+    [("demo", ["time.end=0.3"]), ("solid-conduction", ["time.end=1.0"]), (PIPE, ["time.end=0.15"])],
+    ids=["demo", "solid-conduction", "pipe"],
+)
 def test_halo_is_fresh_when_read_and_exchanges_only_what_is_needed(scene):
     sim = Simulation(load_scene(scene[0], scene[1]), Comm(world))
-    audit = HaloAudit(sim)     # from the first step on (the setup stages ran in the constructor)
+    audit = HaloAudit(sim)  # from the first step on (the setup stages ran in the constructor)
     sim.run()
     halo_sizes = world.allgather(sim.domain.halo_sizes)
     sent = world.allreduce(audit.update_bytes)
@@ -253,10 +271,10 @@ def test_halo_is_fresh_when_read_and_exchanges_only_what_is_needed(scene):
 def test_balanced_edges_on_uneven_histograms():
     counts = np.array([100, 0, 0, 1, 1, 1, 97])
     edges = balanced_edges(counts, 2)
-    assert list(edges) == [0, 1, 7]                 # 100 | 100
+    assert list(edges) == [0, 1, 7]  # 100 | 100
     counts = np.array([5, 5, 5, 5, 80, 5, 5, 5, 5])
     edges = balanced_edges(counts, 2)
-    left, right = counts[:edges[1]].sum(), counts[edges[1]:].sum()
+    left, right = counts[: edges[1]].sum(), counts[edges[1] :].sum()
     assert abs(left - right) == min(abs(counts[:k].sum() - counts[k:].sum()) for k in range(1, 9))
     # every rank keeps at least one column, even with all particles in one column
     for size in (2, 3, 4):
@@ -306,8 +324,9 @@ def test_rebalance_repairs_a_bad_split_and_keeps_bits(shared_dir, rank_dir):
         s.P, s.i0, s.i1, s.nb = d.redistribute(s.P.take(s.owned()))
         skewed["counts"] = owned_counts(sim)
 
-    ref, par, diffs = one_vs_two_ranks((PIPE, ["time.end=0.5", "time.output_interval=0.25"]), shared_dir,
-                                       rank_dir, before_parallel_run=skew)
+    ref, par, diffs = one_vs_two_ranks(
+        (PIPE, ["time.end=0.5", "time.output_interval=0.25"]), shared_dir, rank_dir, before_parallel_run=skew
+    )
     end = owned_counts(par)
     moved = world.allreduce(par.domain.rebalance_moved)
     log = json.loads(Path(shared_dir, "run.json").read_text())
@@ -335,7 +354,7 @@ def test_run_log_reports_ranks_halos_bytes_and_time_split(shared_dir):
     assert isinstance(log["rebalances"], int) and log["rebalances"] >= 0
     for r in log["per_rank"]:
         compute = sum(k["seconds"] for name, k in r["kernels"].items() if name not in ("halo_exchange", "neighbours"))
-        assert r["comm_seconds"] > 0 and compute > 0       # both sides of the time split are measured
+        assert r["comm_seconds"] > 0 and compute > 0  # both sides of the time split are measured
         assert r["kernels"]["halo_exchange"]["calls"] > 0 and r["kernels"]["halo_exchange"]["seconds"] > 0
     assert log["steps"] == sim.steps_run > 0
 
@@ -344,6 +363,7 @@ def test_run_log_reports_ranks_halos_bytes_and_time_split(shared_dir):
 @pytest.mark.mpi(min_size=2)
 def test_bench_measure_on_two_ranks():
     from psph.studies.bench import baseline, measure
+
     result = measure(1500, 3, Comm(world))
     base = baseline(400) if world.rank == 0 else None
     if world.rank != 0:

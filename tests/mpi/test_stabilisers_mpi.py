@@ -5,6 +5,7 @@ of continuity density travels with them and the shifted positions rebuild the ha
 
 Run: mpiexec -n 2 python -m pytest -q --with-mpi tests/mpi
 """
+
 from pathlib import Path
 
 import pytest
@@ -17,10 +18,14 @@ STEPS = ["time.max_steps=400", "time.output_interval=0.25"]
 
 
 @pytest.mark.mpi(min_size=2)
-@pytest.mark.parametrize("overrides, stage", [
-    (["stabilisers.shifting=0.5"], "shifting"),
-    (['particles.density="continuity"', "stabilisers.delta_sph=0.1"], "continuity+delta_sph"),
-], ids=["shifting", "delta-sph"])
+@pytest.mark.parametrize(
+    "overrides, stage",
+    [
+        (["stabilisers.shifting=0.5"], "shifting"),
+        (['particles.density="continuity"', "stabilisers.delta_sph=0.1"], "continuity+delta_sph"),
+    ],
+    ids=["shifting", "delta-sph"],
+)
 def test_stabilised_slosh_bitwise_equal_on_one_and_two_ranks(overrides, stage, shared_dir, rank_dir):
     ref, par, diffs = one_vs_two_ranks((SLOSH, STEPS + overrides), shared_dir, rank_dir)
     counts = owned_counts(par)

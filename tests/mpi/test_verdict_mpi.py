@@ -3,6 +3,7 @@ outcome, the result or the same user-facing error (so it is printed once and no 
 
 Run: mpiexec -n 2 python -m pytest -q --with-mpi tests/mpi
 """
+
 import pytest
 
 from psph.errors import InputError, PsphError
@@ -20,7 +21,7 @@ def _judged_on(rank_seen, fail_with=None):
 def test_every_rank_gets_rank_0s_result():
     comm, seen = Comm(), []
     assert comm.root_verdict(_judged_on, seen) == {"scene": "demo", "out": "out/demo"}
-    assert seen == ([0] if comm.rank == 0 else [])   # decided once, on rank 0
+    assert seen == ([0] if comm.rank == 0 else [])  # decided once, on rank 0
 
 
 @pytest.mark.mpi(min_size=2)
@@ -30,5 +31,6 @@ def test_every_rank_raises_rank_0s_error():
         comm.root_verdict(_judged_on, seen, InputError("--out x: exists and is not a directory"))
     with pytest.raises(PsphError, match="eos.gama: unknown key"):
         from psph.scene import load_scene
+
         comm.root_verdict(load_scene, "demo", ["eos.gama=3"])
-    comm.barrier()   # both ranks are still in step
+    comm.barrier()  # both ranks are still in step

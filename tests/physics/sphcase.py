@@ -1,5 +1,6 @@
 """Helpers for the physics verification tests: load a test scene, run it in-process, read
 the material particles. Runs go through psph.simulation.Simulation exactly as the CLI does."""
+
 import math
 import tomllib
 from pathlib import Path
@@ -34,8 +35,7 @@ def material(sim):
     P, sl = s.P, s.owned()
     keep = P["kind"][sl] == FLUID
     order = np.argsort(P["id"][sl][keep])
-    return {f: P[f][sl][keep][order] for f in ("id", "x", "y", "vx", "vy", "rho", "rho0", "p", "T", "U",
-                                               "cp", "m")}
+    return {f: P[f][sl][keep][order] for f in ("id", "x", "y", "vx", "vy", "rho", "rho0", "p", "T", "U", "cp", "m")}
 
 
 def diffusivity(sc):

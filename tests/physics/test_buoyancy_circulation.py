@@ -16,7 +16,7 @@ from psph.particles import FLUID
 from psph.scene import load_scene
 from psph.simulation import Simulation
 
-pytestmark = pytest.mark.slow     # long physics runs: left out by ./run test --fast
+pytestmark = pytest.mark.slow  # long physics runs: left out by ./run test --fast
 
 COARSE = ["particles.dx=0.05", "time.end=200.0", "time.output_interval=25.0"]
 CURES = ["initial.settle_time=100.0", "physics.hydrostatic_reference=true"]
@@ -78,6 +78,10 @@ def test_without_the_cures_the_lattice_does_not_turn_over(cured):
 
 def test_settle_tau_must_be_positive():
     from psph.errors import PsphError
+
     with pytest.raises(PsphError, match="initial.settle_tau"):
-        Simulation(load_scene("heated-box", COARSE + ["initial.settle_time=10.0", "initial.settle_tau=0.0"]),
-                   Comm(), out_dir=None)
+        Simulation(
+            load_scene("heated-box", COARSE + ["initial.settle_time=10.0", "initial.settle_tau=0.0"]),
+            Comm(),
+            out_dir=None,
+        )

@@ -1,6 +1,7 @@
 """Natural convection: the expansion EOS, the Boussinesq force, the [flow] derivation of the cavity
 scene, and the cavity measures (Nusselt number, mid-line velocity maxima). All fast: the long
 validation against de Vahl Davis (1983) is docs/CAVITY.md."""
+
 import math
 import tomllib
 
@@ -33,7 +34,7 @@ def test_expansion_law_makes_the_boussinesq_buoyancy():
         rho = eos.density_of(law, par, p, rho0, T)
         p_back, c = eos.state_of(law, par, rho, rho0, T)
         assert p_back == pytest.approx(p, rel=1e-12)
-        assert c == pytest.approx(EXPANSION["c0"], rel=1e-15)       # CFL independent of T
+        assert c == pytest.approx(EXPANSION["c0"], rel=1e-15)  # CFL independent of T
     # beta = 0 is the Morris law (5)
     morris = eos.law_parameters({"law": "morris", "c0": 10.0, "p_background": 50.0})
     flat = eos.law_parameters(dict(EXPANSION, beta=0.0))
@@ -41,11 +42,17 @@ def test_expansion_law_makes_the_boussinesq_buoyancy():
 
 
 def closed_box(T0, gravity=(0.0, 0.0)):
-    return validate({
-        "name": "rest", "domain": {"size": [0.2, 0.2]}, "particles": {"dx": 0.02},
-        "initial": {"T": 35.0}, "eos": dict(EXPANSION, T0=T0),
-        "physics": {"gravity": list(gravity), "conduction": False},
-        "time": {"end": 0.01, "output_interval": 0.01}})
+    return validate(
+        {
+            "name": "rest",
+            "domain": {"size": [0.2, 0.2]},
+            "particles": {"dx": 0.02},
+            "initial": {"T": 35.0},
+            "eos": dict(EXPANSION, T0=T0),
+            "physics": {"gravity": list(gravity), "conduction": False},
+            "time": {"end": 0.01, "output_interval": 0.01},
+        }
+    )
 
 
 def test_expansion_at_rest_with_uniform_T_does_not_depend_on_T0():
@@ -69,16 +76,23 @@ def test_expansion_at_rest_with_uniform_T_does_not_depend_on_T0():
 
 # ------------------------------------------------------------------ the Boussinesq force
 
+
 def test_boussinesq_force_accelerates_warm_fluid_upwards():
-    sc = validate({
-        "name": "warm", "domain": {"size": [0.2, 0.2]}, "particles": {"dx": 0.02}, "initial": {"T": 30.0},
-        "eos": {"law": "morris", "c0": 10.0, "p_background": 50.0},
-        "physics": {"gravity": [0.0, -9.81], "conduction": False, "boussinesq": {"beta": 2e-3, "T0": 20.0}},
-        "time": {"end": 0.01}})
+    sc = validate(
+        {
+            "name": "warm",
+            "domain": {"size": [0.2, 0.2]},
+            "particles": {"dx": 0.02},
+            "initial": {"T": 30.0},
+            "eos": {"law": "morris", "c0": 10.0, "p_background": 50.0},
+            "physics": {"gravity": [0.0, -9.81], "conduction": False, "boussinesq": {"beta": 2e-3, "T0": 20.0}},
+            "time": {"end": 0.01},
+        }
+    )
     sim = Simulation(sc, Comm())
     assert "boussinesq" in sim.pipeline.names()
     s = sim.state
-    assert s.gravity == (0.0, 0.0)          # rho0 g is absorbed into the (reduced) pressure
+    assert s.gravity == (0.0, 0.0)  # rho0 g is absorbed into the (reduced) pressure
     fluid = s.P["kind"][s.owned()] == 0
     ay = s.P["ay"][s.owned()][fluid]
     assert ay == pytest.approx(np.full(ay.shape, 2e-3 * 10.0 * 9.81), rel=1e-6)
@@ -88,11 +102,19 @@ def test_boussinesq_force_accelerates_warm_fluid_upwards():
 
 def test_boussinesq_force_with_a_buoyant_eos_is_an_error():
     with pytest.raises(SceneError, match="physics.boussinesq.beta: the eos law 'expansion' already"):
-        validate({"name": "x", "domain": {"size": [1.0, 1.0]}, "eos": EXPANSION,
-                  "physics": {"boussinesq": {"beta": 1e-3}}, "time": {"end": 1.0}})
+        validate(
+            {
+                "name": "x",
+                "domain": {"size": [1.0, 1.0]},
+                "eos": EXPANSION,
+                "physics": {"boussinesq": {"beta": 1e-3}},
+                "time": {"end": 1.0},
+            }
+        )
 
 
 # ------------------------------------------------------------------ the [flow] derivation
+
 
 def test_cavity_is_derived_from_rayleigh_and_prandtl():
     for variant in ("expansion", "boussinesq"):
@@ -109,7 +131,7 @@ def test_cavity_is_derived_from_rayleigh_and_prandtl():
         c0 = sc["eos"]["c0"]
         assert q["mach"] == pytest.approx(0.25 * math.sqrt(1e5 * 0.71) / c0) and q["mach"] <= 0.1 + 1e-12
         weight = -gy if variant == "expansion" else -gy * beta * dT
-        assert weight * L / c0**2 <= sc["flow"]["compression"] + 1e-12   # compression bound
+        assert weight * L / c0**2 <= sc["flow"]["compression"] + 1e-12  # compression bound
         assert sc["eos"]["p_background"] == pytest.approx(0.6 * weight * L + (0.25 * math.sqrt(1e5 * 0.71)) ** 2)
         # the momentum pass sees p - p_hydrostatic where the pressure carries the fluid's weight
         assert sc["physics"]["hydrostatic_reference"] is (variant == "expansion")
@@ -132,11 +154,19 @@ def test_a_key_the_flow_table_derives_cannot_be_set_differently():
     with pytest.raises(SceneError, match="walls.right.type: the .flow. derivation"):
         load_scene("cavity", ['walls.right={ type = "adiabatic" }'])
     with pytest.raises(SceneError, match="flow.prandtl: used only with flow.rayleigh"):
-        validate({"name": "x", "domain": {"size": [1.0, 1.0]}, "eos": {"law": "morris", "c0": 1.0},
-                  "flow": {"prandtl": 7.0}, "time": {"end": 1.0}})
+        validate(
+            {
+                "name": "x",
+                "domain": {"size": [1.0, 1.0]},
+                "eos": {"law": "morris", "c0": 1.0},
+                "flow": {"prandtl": 7.0},
+                "time": {"end": 1.0},
+            }
+        )
 
 
 # ------------------------------------------------------------------ measures on synthetic snapshots
+
 
 def lattice_fields(sc):
     P = build_layout(sc).materialise()
@@ -147,7 +177,7 @@ def test_linear_temperature_gives_nusselt_one():
     sc = load_scene("cavity", ["particles.dx=0.025"])
     f = lattice_fields(sc)
     fluid = f["kind"] == 0
-    f["T"][fluid] = 1.0 - f["x"][fluid]          # conduction profile between T = 1 at x = 0 and 0 at x = 1
+    f["T"][fluid] = 1.0 - f["x"][fluid]  # conduction profile between T = 1 at x = 0 and 0 at x = 1
     cav = Cavity(sc)
     nu = cav.nusselt(f)
     middle = (nu["local_y"] > 0.2) & (nu["local_y"] < 0.8)
@@ -165,7 +195,7 @@ def test_velocity_maxima_of_a_known_field():
     # u = 12 sin(2 pi y) on x = 1/2: max 12 at y = 1/4; v = -7 sin(2 pi x) on y = 1/2: max 7 at x = 3/4
     f["vx"][fluid] = 12.0 * np.sin(2 * np.pi * y) * np.cos(np.pi * (x - 0.5))
     f["vy"][fluid] = -7.0 * np.sin(2 * np.pi * x) * (1.0 + (y - 0.5) ** 2)
-    v = Cavity(sc).velocity(f)                     # alpha = L = 1: units alpha/L
+    v = Cavity(sc).velocity(f)  # alpha = L = 1: units alpha/L
     assert v["u_max"] == pytest.approx(12.0, rel=2e-3) and v["y_u_max"] == pytest.approx(0.25, abs=2e-3)
     assert v["u_min"] == pytest.approx(-12.0, rel=2e-3) and v["y_u_min"] == pytest.approx(0.75, abs=2e-3)
     assert v["v_max"] == pytest.approx(7.0, rel=2e-3) and v["x_v_max"] == pytest.approx(0.75, abs=2e-3)
@@ -173,11 +203,20 @@ def test_velocity_maxima_of_a_known_field():
 
 # ------------------------------------------------------------------ a coarse cavity run, both variants
 
+
 @pytest.mark.parametrize("variant", ["boussinesq", "expansion"])
 @pytest.mark.slow
 def test_coarse_cavity_circulates_hot_side_up(tmp_path, variant, capsys):
-    sc = load_scene("cavity", ["flow.rayleigh=1e3", f"flow.buoyancy={variant}", "particles.dx=0.1",
-                               "time.end=0.1", "time.output_interval=0.05"])
+    sc = load_scene(
+        "cavity",
+        [
+            "flow.rayleigh=1e3",
+            f"flow.buoyancy={variant}",
+            "particles.dx=0.1",
+            "time.end=0.1",
+            "time.output_interval=0.05",
+        ],
+    )
     sim = Simulation(sc, Comm(), out_dir=str(tmp_path))
     sim.run()
     s = sim.state
@@ -185,7 +224,7 @@ def test_coarse_cavity_circulates_hot_side_up(tmp_path, variant, capsys):
     fluid = P["kind"][sl] == 0
     x, y, vx, vy = (P[k][sl][fluid] for k in ("x", "y", "vx", "vy"))
     mid = (y > 0.3) & (y < 0.7)
-    assert vy[mid & (x < 0.3)].mean() > 0 > vy[mid & (x > 0.7)].mean()       # hot side rises, cold sinks
+    assert vy[mid & (x < 0.3)].mean() > 0 > vy[mid & (x > 0.7)].mean()  # hot side rises, cold sinks
     centre = (x > 0.3) & (x < 0.7)
     assert vx[centre & (y > 0.7)].mean() > 0 > vx[centre & (y < 0.3)].mean()  # clockwise... towards cold on top
     m = measure(str(tmp_path), "all")

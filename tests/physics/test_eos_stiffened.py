@@ -1,4 +1,5 @@
 """The stiffened-gas law (psph/physics/eos/stiffened.py), against its analytic relations and in a run."""
+
 import numpy as np
 import pytest
 
@@ -8,7 +9,7 @@ from sphcase import material, scene, simulation
 
 GAMMA, P_INF = 2.0, 12300.0
 T_K = 60.0 + 273.15
-CV = 12500.0 / (1000.0 * T_K)      # p = 200 Pa and c = 5 m/s at rho0 = 1000, T = 60 C (as the Morris tank)
+CV = 12500.0 / (1000.0 * T_K)  # p = 200 Pa and c = 5 m/s at rho0 = 1000, T = 60 C (as the Morris tank)
 TABLE = {"law": "stiffened", "heat_capacity_ratio": GAMMA, "cv": CV, "p_inf": P_INF}
 
 

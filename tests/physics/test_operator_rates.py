@@ -14,6 +14,7 @@ obeys T^{n+1} = T^n + dt L T^n, so an eigenmode of the operator L with rate lam 
 Measuring (1 - ratio^(1/steps)) / dt therefore gives the operator's rate with no time-step error. The
 first step is skipped: its first half kick uses the rate of the set-up, not of a step.
 """
+
 import math
 
 import numpy as np
@@ -25,8 +26,8 @@ from sphcase import diffusivity, scene, simulation
 
 # (kernel, h/dx) every built-in scene or the default uses; `study --kernel wendland` runs at 1.3
 KERNELS = [("cubic", 1.3), ("wendland", 1.3), ("wendland", 2.5)]
-CONDUCTION_TOLERANCE = 0.003     # relative: Wendland's calibration is 4.7 % (1.3) and 1.6 % (2.5)
-VISCOUS_TOLERANCE = 0.004        # relative: the cubic's calibration at 1.3 is 1.06 %
+CONDUCTION_TOLERANCE = 0.003  # relative: Wendland's calibration is 4.7 % (1.3) and 1.6 % (2.5)
+VISCOUS_TOLERANCE = 0.004  # relative: the cubic's calibration at 1.3 is 1.06 %
 
 
 def set_fluid(sim, field, values):
@@ -49,7 +50,7 @@ def mode_rate(sim, amplitude, steps):
     """The per-step decay rate of a mode: step once, then (1 - (a_end/a_start)^(1/steps)) / dt
     with the time step fixed at its limit (motion off, or a mode too slow to change it)."""
     s = sim.state
-    sim.pipeline.run(sim.pipeline.setup, s)        # the rates and limits of the state set in place
+    sim.pipeline.run(sim.pipeline.setup, s)  # the rates and limits of the state set in place
     dt = min(s.limits.values())
     amplitudes = []
     for _ in range(steps + 1):
@@ -61,17 +62,24 @@ def mode_rate(sim, amplitude, steps):
 
 def test_every_builtin_kernel_setting_is_measured():
     """A built-in scene with another kernel or h/dx must add its rate tests here."""
-    used = {(sc["particles"]["kernel"], sc["particles"]["h_over_dx"])
-            for sc in (load_scene(name) for name, _ in list_builtin())}
+    used = {
+        (sc["particles"]["kernel"], sc["particles"]["h_over_dx"])
+        for sc in (load_scene(name) for name, _ in list_builtin())
+    }
     assert used <= set(KERNELS), used - set(KERNELS)
 
 
 def conduction_wave_rate(kernel, h_over_dx):
     """Measured rate / alpha k^2 of T = 60 + 0.5 cos(k x), k = 2 pi / Lx, over the middle rows."""
     dx = 0.005
-    wavelength, rows = (64, 32) if h_over_dx < 2 else (128, 60)   # in dx: the wavelength is about 50 h
-    sc = scene("conduction-wave", f"particles.kernel={kernel}", f"particles.h_over_dx={h_over_dx}",
-               f"particles.dx={dx}", f"domain.size=[{wavelength * dx}, {rows * dx}]")
+    wavelength, rows = (64, 32) if h_over_dx < 2 else (128, 60)  # in dx: the wavelength is about 50 h
+    sc = scene(
+        "conduction-wave",
+        f"particles.kernel={kernel}",
+        f"particles.h_over_dx={h_over_dx}",
+        f"particles.dx={dx}",
+        f"domain.size=[{wavelength * dx}, {rows * dx}]",
+    )
     sim = simulation(sc)
     k = 2.0 * math.pi / (wavelength * dx)
     cp = sc["material"]["cp"]
@@ -98,9 +106,13 @@ def test_temperature_wave_decays_at_alpha_k2(kernel, h_over_dx):
 def shear_mode_rate(kernel, h_over_dx):
     """Measured rate / nu (pi/L)^2 of vx = A sin(pi y / L) between the plates, over all fluid."""
     L, dx, nu, A = 1e-3, 2.5e-5, 1e-6, 1e-7
-    columns = 8 if h_over_dx < 2 else 16        # the shortest x period of at least 3 kernel supports
-    sc = scene("shear-mode", f"particles.kernel={kernel}", f"particles.h_over_dx={h_over_dx}",
-               f"domain.size=[{columns * dx}, {L}]")
+    columns = 8 if h_over_dx < 2 else 16  # the shortest x period of at least 3 kernel supports
+    sc = scene(
+        "shear-mode",
+        f"particles.kernel={kernel}",
+        f"particles.h_over_dx={h_over_dx}",
+        f"domain.size=[{columns * dx}, {L}]",
+    )
     sim = simulation(sc)
     k = math.pi / L
     set_fluid(sim, "vx", lambda x, y: A * np.sin(k * y))
@@ -110,7 +122,7 @@ def shear_mode_rate(kernel, h_over_dx):
         return 2.0 * np.mean(vx * np.sin(k * y))
 
     rate = mode_rate(sim, amplitude, 100)
-    assert np.abs(fluid(sim, "vy")[2]).max() < 1e-6 * A      # uniform along x: nothing is compressed
+    assert np.abs(fluid(sim, "vy")[2]).max() < 1e-6 * A  # uniform along x: nothing is compressed
     return rate / (nu * k * k)
 
 

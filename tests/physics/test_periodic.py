@@ -1,5 +1,6 @@
 """Periodic x (walls.left/right.type = "periodic"): halo images one period away, wrapping at the
 seam, and the Poiseuille scene that needs them (psph.parallel.domain, psph.scene.layout)."""
+
 import numpy as np
 import pytest
 
@@ -11,7 +12,7 @@ from psph.simulation import Simulation
 from psph.sph.neighbours import Grid
 from psph.studies.references import poiseuille_transient
 
-L, NU = 1e-3, 1e-6          # the poiseuille scene's gap and kinematic viscosity
+L, NU = 1e-3, 1e-6  # the poiseuille scene's gap and kinematic viscosity
 
 
 def fluid(sim, *fields):
@@ -26,7 +27,7 @@ def test_periodic_grid_columns_divide_the_period():
     for period, support in ((1e-3, 1.3e-4), (1.0, 0.3), (0.7, 0.7 / 3)):
         g = Grid(0.0, -0.1, period, 1.1, support, periodic_x=True)
         assert g.ncx * g.cell == pytest.approx(period, rel=1e-14) and g.cell >= support
-        assert period / (g.ncx + 1) < support        # the most columns that stay >= the support
+        assert period / (g.ncx + 1) < support  # the most columns that stay >= the support
         assert g.x1 == period and g.period == period
 
 
@@ -40,7 +41,7 @@ def test_periodic_lattice_has_no_seam():
         n_row = before["n"][np.isclose(before["y"] / 5e-5, row)]
         assert np.ptp(n_row) <= 1e-13 * n_row.mean()
     s = sim.state
-    s.P["x"][s.i0:s.i1] += 0.37 * L          # unwrapped: Neighbours must wrap them back
+    s.P["x"][s.i0 : s.i1] += 0.37 * L  # unwrapped: Neighbours must wrap them back
     for stage in (Neighbours(), Density()):
         stage.run(s)
     after = fluid(sim, "x", "y", "n")
@@ -52,6 +53,7 @@ def test_poiseuille_profile_from_rest_to_steady(tmp_path):
     """20 particles across the gap: within 0.7 % of the series solution's peak speed at every output
     from the start-up (t = 0.1 s, when the centre has 40 % of u0) to steady flow (t = 1 s)."""
     from psph.io import list_steps, read_snapshot
+
     sim = Simulation(load_scene("poiseuille"), Comm(), out_dir=str(tmp_path))
     sim.run()
     u0 = 2e-4 * L**2 / (8 * NU)
@@ -64,7 +66,7 @@ def test_poiseuille_profile_from_rest_to_steady(tmp_path):
         exact = poiseuille_transient(snap["y"][fl], attrs["time"], L, 2e-4, NU)
         err = np.abs(snap["vx"][fl] - exact).max()
         assert err < 0.007 * u0, (attrs["time"], err / u0)
-        assert np.abs(snap["vy"][fl]).max() < 3e-3 * u0     # weak compressibility: 0.11 % at 1 s
+        assert np.abs(snap["vy"][fl]).max() < 3e-3 * u0  # weak compressibility: 0.11 % at 1 s
 
 
 @pytest.mark.slow
@@ -74,8 +76,16 @@ def test_particles_cross_the_seam(tmp_path):
     (every row moves as one) survive, the profile still follows the series solution, and every
     particle has travelled the time integral of it (measured: within 1.6 % of the largest distance)."""
     F = 2e-3
-    scene = load_scene("poiseuille", ["particles.dx=1e-4", "eos.c0=2.5e-2", f"physics.gravity=[{F}, 0.0]",
-                                      "time.end=3.0", "time.output_interval=3.0"])
+    scene = load_scene(
+        "poiseuille",
+        [
+            "particles.dx=1e-4",
+            "eos.c0=2.5e-2",
+            f"physics.gravity=[{F}, 0.0]",
+            "time.end=3.0",
+            "time.output_interval=3.0",
+        ],
+    )
     sim = Simulation(scene, Comm())
     start = fluid(sim, "x", "y", "m")
     sim.run()
@@ -94,6 +104,6 @@ def test_particles_cross_the_seam(tmp_path):
     # the particles travel with the flow: x(t) - x(0) = the time integral of the series velocity
     times = np.linspace(0.0, sim.state.t, 601)
     travelled = np.trapezoid([poiseuille_transient(end["y"], t, L, F, NU) for t in times], times, axis=0)
-    assert travelled.max() < L          # less than one period: (x(t) - x(0)) mod L is the distance
+    assert travelled.max() < L  # less than one period: (x(t) - x(0)) mod L is the distance
     moved = np.mod(end["x"] - start["x"], L)
     assert np.abs(moved - travelled).max() < 0.03 * travelled.max(), np.abs(moved - travelled).max() / travelled.max()

@@ -1,12 +1,13 @@
 """A symmetry (free-slip) wall halves a symmetric problem: plane Poiseuille flow in the lower half of the
 channel with walls.top.type = "symmetry" on the centre line gives the full channel's lower half."""
+
 import numpy as np
 
 from psph.particles import FLUID, SLIP_Y
 from psph.scene import load_scene
 from sphcase import material, simulation
 
-END = "time.end=0.3"      # most of the way to the steady profile (time scale H^2 / nu = 1 s)
+END = "time.end=0.3"  # most of the way to the steady profile (time scale H^2 / nu = 1 s)
 
 
 def run(*overrides):
@@ -19,11 +20,11 @@ def test_symmetry_wall_on_the_centre_line_gives_the_full_channel():
     full = run()
     H = 1.0e-3
     half = run(f"domain.size=[1.0e-3, {H / 2!r}]", 'walls.top.type="symmetry"')
-    no_slip = run(f"domain.size=[1.0e-3, {H / 2!r}]")       # the same half with a no-slip top: a different flow
+    no_slip = run(f"domain.size=[1.0e-3, {H / 2!r}]")  # the same half with a no-slip top: a different flow
     below = full["y"] < H / 2
     # the lower half of the full channel against the half channel, particle by particle in (row, x) order
     # (the flow is along x: each particle keeps its row)
-    row = lambda y: np.round(y / 5.0e-5).astype(np.int64)     # noqa: E731 (dx of the scene)
+    row = lambda y: np.round(y / 5.0e-5).astype(np.int64)  # noqa: E731 (dx of the scene)
     order_full = np.lexsort((full["x"][below], row(full["y"][below])))
     order_half = np.lexsort((half["x"], row(half["y"])))
     assert len(order_half) == np.count_nonzero(below)
@@ -31,7 +32,7 @@ def test_symmetry_wall_on_the_centre_line_gives_the_full_channel():
     u_half = half["vx"][order_half]
     y_full = full["y"][below][order_full]
     y_half = half["y"][order_half]
-    np.testing.assert_allclose(y_half, y_full, rtol=0, atol=1e-8)   # dx = 5e-5: the same rows
+    np.testing.assert_allclose(y_half, y_full, rtol=0, atol=1e-8)  # dx = 5e-5: the same rows
     u_max = u_full.max()
     assert u_max > 0
     assert np.max(np.abs(u_half - u_full)) < 0.01 * u_max

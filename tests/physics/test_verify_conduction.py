@@ -6,6 +6,7 @@
 
 The solid is the paper's (rho 1000, cp 460, kappa 52). Every run is a few hundred steps.
 """
+
 import math
 
 import numpy as np
@@ -18,6 +19,7 @@ erf = np.vectorize(math.erf)
 
 
 # ------------------------------------------------------------------ half-planes (erf)
+
 
 def slab_series(x, t, length, alpha, terms=400):
     """Exact 80|40 step in an insulated slab [0, length] (cosine series): the erf solution
@@ -40,7 +42,7 @@ def halfplane_error(dx):
     # the discrete jump must sit exactly between two particle columns
     nx = round(Lx / lay.dx)
     assert nx % 2 == 0 and abs(x_interface - sc["initial"]["regions"][0]["point"][0]) < 1e-12
-    P0 = build_layout(sc).initial        # the Simulation keeps only its own strip
+    P0 = build_layout(sc).initial  # the Simulation keeps only its own strip
     fl = P0["kind"] == 0
     assert np.all(P0["T"][fl][P0["x"][fl] < x_interface] == 80.0)
     assert np.all(P0["T"][fl][P0["x"][fl] > x_interface] == 40.0)
@@ -53,7 +55,7 @@ def halfplane_error(dx):
     T = mp["U"] / mp["cp"]  # eq. 8 on the integrated state at time t
     exact = 60.0 - 20.0 * erf((mp["x"] - x_interface) / (2.0 * math.sqrt(alpha * t)))
     margin = 3.0 * lay.h  # boundary layers of the SPH operator are not what this test measures
-    inside = ((mp["x"] > margin) & (mp["x"] < Lx - margin) & (mp["y"] > margin) & (mp["y"] < Ly - margin))
+    inside = (mp["x"] > margin) & (mp["x"] < Lx - margin) & (mp["y"] > margin) & (mp["y"] < Ly - margin)
     assert inside.sum() >= 2 * nx  # at least two rows of particles are compared
 
     # design check: at this t the adiabatic x-walls change the exact solution by < 0.01 C
@@ -67,15 +69,19 @@ def test_halfplanes_match_erf_and_converge():
     err_coarse = halfplane_error(0.005)
     err_fine = halfplane_error(0.0025)
     order = observed_order(err_coarse, err_fine)
-    print(f"\nerf half-planes: max error {err_coarse:.4f} C (dx 5 mm), {err_fine:.4f} C (dx 2.5 mm), "
-          f"observed order {order:.2f}")
+    print(
+        f"\nerf half-planes: max error {err_coarse:.4f} C (dx 5 mm), {err_fine:.4f} C (dx 2.5 mm), "
+        f"observed order {order:.2f}"
+    )
     assert err_coarse < 0.5, f"max |T - erf| = {err_coarse:.3f} C at dx = 5 mm"
     assert err_fine < 0.5, f"max |T - erf| = {err_fine:.3f} C at dx = 2.5 mm"
     assert err_fine < 0.8 * err_coarse, (
-        f"error does not fall with dx: {err_coarse:.4f} C -> {err_fine:.4f} C (order {order:.2f})")
+        f"error does not fall with dx: {err_coarse:.4f} C -> {err_fine:.4f} C (order {order:.2f})"
+    )
 
 
 # ------------------------------------------------------------------ plate (Fourier series)
+
 
 def plate_series(x, y, t, a, b, alpha, T0, Tw, terms=199):
     """T of the plate [0,a]x[0,b], initially T0, edges held at Tw (m, n odd)."""
@@ -122,8 +128,10 @@ def plate_error(dx, overrides):
 def test_plate_with_fixed_edges_matches_fourier_series(walls):
     err_coarse = plate_error(0.005, WALL_VARIANTS[walls])
     err_fine = plate_error(0.0025, WALL_VARIANTS[walls])
-    print(f"\nplate ({walls}): max error {100 * err_coarse:.3f} % of range (20x20), "
-          f"{100 * err_fine:.3f} % (40x40), observed order {observed_order(err_coarse, err_fine):.2f}")
+    print(
+        f"\nplate ({walls}): max error {100 * err_coarse:.3f} % of range (20x20), "
+        f"{100 * err_fine:.3f} % (40x40), observed order {observed_order(err_coarse, err_fine):.2f}"
+    )
     hint = "; is the held temperature still at the material edge (reservoir walls)?"
     assert err_coarse < 0.01, f"max error {100 * err_coarse:.2f} % of the range at dx = a/20{hint}"
     assert err_fine < 0.01, f"max error {100 * err_fine:.2f} % of the range at dx = a/40{hint}"
@@ -131,6 +139,7 @@ def test_plate_with_fixed_edges_matches_fourier_series(walls):
 
 
 # ------------------------------------------------------------------ energy conservation
+
 
 def test_insulated_box_conserves_internal_energy():
     """sum(m U) over the material is constant to 1e-10 relative over 1000 conduction steps,

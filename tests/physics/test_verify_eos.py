@@ -1,5 +1,6 @@
 """Equations of state (paper eqs. 5-8) in motion: hydrostatic rest for every law, and
 buoyancy from the energy law (7) that the density-only Morris law (5) cannot produce."""
+
 import math
 
 import numpy as np
@@ -9,9 +10,9 @@ from sphcase import material, scene, simulation
 
 # ------------------------------------------------------------------ hydrostatic tank
 
-G = 1.0          # m/s^2, tests/scenes/hydrostatic-tank.toml
-C = 5.0          # m/s, sound speed at rest for every law below
-T_TANK = 60.0    # C
+G = 1.0  # m/s^2, tests/scenes/hydrostatic-tank.toml
+C = 5.0  # m/s, sound speed at rest for every law below
+T_TANK = 60.0  # C
 EOS = {
     "morris": {"law": "morris", "c0": C, "p_background": 200.0},
     "tait": {"law": "tait", "c0": C, "gamma": 7.0, "p_background": 200.0},
@@ -55,16 +56,19 @@ def test_fluid_at_rest_in_closed_tank_stays_at_rest(law):
     line = np.polyfit(mp["y"][interior], mp["p"][interior], 1)
     slope_ratio = -line[0] / (np.mean(mp["rho"]) * G)
     residual = np.abs(mp["p"] - np.polyval(line, mp["y"])).max() / (np.mean(mp["rho"]) * G * lay.dx)
-    print(f"\nhydrostatic {law}: max speed after settling {late_speed / C:.2e} c; closest to a wall "
-          f"{closest / lay.dx:.3f} dx; dp/dy = {slope_ratio:.4f} rho g; max |p - line| = {residual:.3f} rho g dx")
+    print(
+        f"\nhydrostatic {law}: max speed after settling {late_speed / C:.2e} c; closest to a wall "
+        f"{closest / lay.dx:.3f} dx; dp/dy = {slope_ratio:.4f} rho g; max |p - line| = {residual:.3f} rho g dx"
+    )
     assert late_speed < 0.01 * C
-    assert sim.wall_reflections() == 0      # the wall pressure alone holds the fluid (walls.reflect never acts)
+    assert sim.wall_reflections() == 0  # the wall pressure alone holds the fluid (walls.reflect never acts)
     assert abs(slope_ratio - 1.0) < SLOPE_TOLERANCE[law]
     assert residual < RESIDUAL_TOLERANCE[law]
     assert np.all(mp["p"] > 0.0)
 
 
 # ------------------------------------------------------------------ buoyancy
+
 
 def warm_height(mp):
     """Temperature-weighted mean height of the warmer half of the fluid."""
@@ -96,9 +100,11 @@ def test_energy_eos_warm_fluid_rises_and_morris_does_not():
     # weakly compressible SPH; p_background = rho0 g H = 1 Pa keeps the top out of tension.
     morris = scene("buoyant-blob", eos={"law": "morris", "c0": 0.3, "p_background": 1.0})
     rise_morris, speed_morris = rise_and_late_speed(morris)
-    print(f"\nbuoyancy: warm-half height change energy {rise * 1e3:.1f} mm (max speed late {speed:.2e} m/s), "
-          f"energy without g {rise_no_g * 1e3:.1f} mm, morris {rise_morris * 1e3:.1f} mm "
-          f"(max speed late {speed_morris:.2e} m/s)")
+    print(
+        f"\nbuoyancy: warm-half height change energy {rise * 1e3:.1f} mm (max speed late {speed:.2e} m/s), "
+        f"energy without g {rise_no_g * 1e3:.1f} mm, morris {rise_morris * 1e3:.1f} mm "
+        f"(max speed late {speed_morris:.2e} m/s)"
+    )
     assert rise > 2 * dx, "warm fluid under the energy EOS should rise by more than two spacings"
     assert abs(rise_no_g) < 0.25 * rise, "the rise is not buoyancy: it happens without gravity too"
     assert rise_morris < 0.1 * rise

@@ -1,4 +1,5 @@
 """The step pipeline runs only the physics a scene calls for, as recorded in OUT/run.json."""
+
 import json
 
 import pytest
@@ -37,7 +38,7 @@ def test_motion_off_runs_no_fluid_kernels(tmp_path):
     log = run_log(scene("conduction-halfplanes", "time.end=1.0"), tmp_path)
     ran = effects(log)
     assert not ran & {"momentum", "drift", "eos", "wall_pressure"}, sorted(ran)
-    assert calls(log, "density") == 1          # once, at setup: particles never move
+    assert calls(log, "density") == 1  # once, at setup: particles never move
     assert calls(log, "conduction") == log["steps"] + 1
     assert calls(log, "temperature") == log["steps"] + 1
     assert log["physics"]["motion"] is False and log["physics"]["heat"] is True
@@ -46,8 +47,16 @@ def test_motion_off_runs_no_fluid_kernels(tmp_path):
 @pytest.mark.parametrize("no_heat", ["material.kappa=0.0", "physics.conduction=false"])
 def test_no_heat_runs_no_conduction_or_temperature(tmp_path, no_heat):
     # Morris law (T not used), fluid at rest, 30 steps
-    log = run_log(scene("hydrostatic-tank", no_heat, "material.kappa=0.0" if "kappa" in no_heat else
-                        "material.kappa=50.0", "time.end=0.0066", "time.output_interval=0.0066"), tmp_path)
+    log = run_log(
+        scene(
+            "hydrostatic-tank",
+            no_heat,
+            "material.kappa=0.0" if "kappa" in no_heat else "material.kappa=50.0",
+            "time.end=0.0066",
+            "time.output_interval=0.0066",
+        ),
+        tmp_path,
+    )
     ran = effects(log)
     assert "conduction" not in ran and "temperature" not in ran, sorted(ran)
     assert {"momentum", "drift", "eos", "density", "wall_pressure"} <= ran

@@ -7,6 +7,7 @@ sorts by id, so the digest does not depend on the number of ranks) and the group
 
     python -m tests.regression.checksums --update     # rewrite checksums.json (a physics change)
 """
+
 import hashlib
 import json
 import sys

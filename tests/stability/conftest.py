@@ -1,4 +1,5 @@
 """The run_scene fixture; everything else is in stability_helpers.py."""
+
 import pytest
 
 from stability_helpers import Run

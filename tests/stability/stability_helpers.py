@@ -1,6 +1,7 @@
 """Helpers for the stability tests: run a scene in-process, read back what it wrote.
 (A uniquely named module rather than conftest.py, so `import` cannot pick up another
 directory's conftest.)"""
+
 import json
 from pathlib import Path
 
@@ -18,10 +19,31 @@ SCENES = Path(__file__).parent / "scenes"
 
 # Step pipelines (psph.pipeline.build_pipeline) of the two kinds of scene used here.
 CONDUCTION_ONLY = ["kick", "temperature", "conduction", "kick", "timestep"]
-FLOW_WITH_HEAT = ["kick", "drift", "wall_reflection", "neighbours", "density", "temperature", "eos", "wall_pressure",
-                  "momentum+conduction", "kick", "timestep"]
-ISOTHERMAL_FLOW = ["kick", "drift", "wall_reflection", "neighbours", "density", "eos", "wall_pressure", "momentum",
-                   "kick", "timestep"]
+FLOW_WITH_HEAT = [
+    "kick",
+    "drift",
+    "wall_reflection",
+    "neighbours",
+    "density",
+    "temperature",
+    "eos",
+    "wall_pressure",
+    "momentum+conduction",
+    "kick",
+    "timestep",
+]
+ISOTHERMAL_FLOW = [
+    "kick",
+    "drift",
+    "wall_reflection",
+    "neighbours",
+    "density",
+    "eos",
+    "wall_pressure",
+    "momentum",
+    "kick",
+    "timestep",
+]
 SNAPSHOT_FLOATS = ("x", "y", "vx", "vy", "rho", "p", "T", "U", "m")
 
 
@@ -29,7 +51,7 @@ class Run:
     """One in-process run: the Simulation, its output directory and the BlowUp, if any."""
 
     def __init__(self, scene, overrides=(), out_dir=None):
-        path = SCENES / scene if (SCENES / scene).is_file() else scene   # else a built-in name
+        path = SCENES / scene if (SCENES / scene).is_file() else scene  # else a built-in name
         self.scene = load_scene(str(path), list(overrides))
         self.out = Path(out_dir) if out_dir is not None else None
         self.sim = Simulation(self.scene, Comm(), out_dir=str(out_dir) if out_dir is not None else None)

@@ -11,24 +11,31 @@ for 10 000 steps, C = 0.354 grows the checkerboard by 1.003x per step (and C = 0
 stopped by the temperature-range blow-up check after ~235 steps). The paper's 0.5 is past
 it (blow-up at step 7); the default 0.25 has a margin of 1.41.
 """
+
 import numpy as np
 import pytest
 
 from psph import cli
 from psph.io.snapshots import list_steps
-from stability_helpers import (CONDUCTION_ONLY, SCENES, assert_finite_snapshot, checkerboard_amplitude,
-                               fluid_of, roughness)
+from stability_helpers import (
+    CONDUCTION_ONLY,
+    SCENES,
+    assert_finite_snapshot,
+    checkerboard_amplitude,
+    fluid_of,
+    roughness,
+)
 
 pytestmark = pytest.mark.stability
 
 SCENE = "conduction-dt.toml"
 T_LOW, T_HIGH = 40.0, 80.0
-T_MEAN = 40.0 + 40.0 * 64 / 400   # 8 x 8 hot particles of 400: the equilibrium temperature
-C_CRIT = 0.353                    # measured (see module docstring), 0.353 < C_crit < 0.354
+T_MEAN = 40.0 + 40.0 * 64 / 400  # 8 x 8 hot particles of 400: the equilibrium temperature
+C_CRIT = 0.353  # measured (see module docstring), 0.353 < C_crit < 0.354
 
 
 def test_quarter_constant_is_stable_for_10000_steps(run_scene):
-    run = run_scene(SCENE)   # time.conduction = 0.25 (default), max_steps = 10 000
+    run = run_scene(SCENE)  # time.conduction = 0.25 (default), max_steps = 10 000
     assert run.blowup is None
     run.assert_pipeline(CONDUCTION_ONLY)
     assert run.sim.steps_run == 10000
@@ -83,7 +90,7 @@ def test_constant_past_the_limit_blows_up_cleanly(run_scene, constant):
     assert run.blowup is not None, f"ran to the end with a conduction constant {constant / C_CRIT:.2g}x past stability"
     message = str(run.blowup)
     assert "blow-up at step" in message and "snapshots.h5" in message
-    assert run.blowup.step <= 50   # measured: step 7 (C = 0.5), step 1 (C = 2.0)
+    assert run.blowup.step <= 50  # measured: step 7 (C = 0.5), step 1 (C = 2.0)
     complete = [idx for idx, _t, _s, ok in list_steps(run.h5) if ok]
     assert complete == list(range(run.blowup.step)), "one snapshot per good step, none after the bad one"
     assert f"last good snapshot Step#{complete[-1]} " in message
@@ -105,4 +112,3 @@ def test_fixed_dt_ten_times_the_limit_is_refused_by_check(run_scene, capsys):
     # the same dt just under the limit is accepted
     rc = cli.main(["check", path, "--set", f"time.dt={0.99 * limit!r}"])
     assert rc == 0
-

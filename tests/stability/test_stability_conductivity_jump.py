@@ -4,6 +4,7 @@ Scene: scenes/conductivity-jump.toml (kappa 100 | 0.1, 80 C | 40 C, adiabatic wa
 Checked over ~9500 steps: energy conservation, the maximum principle, and the contact
 temperature against the semi-infinite-solids value T_c = (e1 T1 + e2 T2) / (e1 + e2).
 """
+
 import math
 
 import numpy as np
@@ -76,13 +77,13 @@ def test_conductivity_jump_conserves_energy_and_keeps_contact_temperature(run_sc
         # contact temperature, once the cold side's diffusion length sqrt(alpha t) is >= 1 dx
         if attrs["time"] > 0 and math.sqrt(alpha_cold * attrs["time"]) >= dx:
             measured, average = interface_temperature(fields, dx)
-            errors.append((attrs["time"], (measured - T_c) / (T_HOT - T_COLD),
-                           (average - T_c) / (T_HOT - T_COLD)))
+            errors.append((attrs["time"], (measured - T_c) / (T_HOT - T_COLD), (average - T_c) / (T_HOT - T_COLD)))
     assert len(errors) >= 5
     worst = max(errors, key=lambda e: abs(e[1]))
     # measured: |error| <= 0.04 % of T1 - T2 at every output from t = 138 s to 460 s
-    assert abs(worst[1]) < 0.01, (f"contact temperature off by {100 * worst[1]:.3f} % of T1 - T2 at "
-                                  f"t = {worst[0]:g} s (T_c = {T_c:.4f})")
+    assert abs(worst[1]) < 0.01, (
+        f"contact temperature off by {100 * worst[1]:.3f} % of T1 - T2 at t = {worst[0]:g} s (T_c = {T_c:.4f})"
+    )
     # constant in time, as for semi-infinite solids
     drifts = [e[1] for e in errors]
     assert max(drifts) - min(drifts) < 0.005

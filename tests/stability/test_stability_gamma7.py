@@ -17,6 +17,7 @@ Particle order is NOT regular in either run: with the cubic kernel at h/dx = 1.3
 minimum pair distance falls to 0.002 dx (energy) and 0.003 dx (Tait) — pairing, even where
 p > 0 everywhere (energy EOS). With kernel = "wendland" the energy run keeps >= 0.80 dx.
 """
+
 import numpy as np
 import pytest
 
@@ -27,10 +28,13 @@ pytestmark = pytest.mark.stability
 STEPS = 3000
 
 
-@pytest.mark.parametrize("scene, density_bound, speed_bound", [
-    ("gamma7-energy.toml", 0.2, 0.05),
-    ("gamma7-tait.toml", 0.1, 0.05),
-])
+@pytest.mark.parametrize(
+    "scene, density_bound, speed_bound",
+    [
+        ("gamma7-energy.toml", 0.2, 0.05),
+        ("gamma7-tait.toml", 0.1, 0.05),
+    ],
+)
 def test_gamma7_small_sound_speed_stays_bounded(run_scene, scene, density_bound, speed_bound):
     run = run_scene(scene)
     assert run.blowup is None, f"unexpected blow-up: {run.blowup}"

@@ -13,6 +13,7 @@ Bound 0.25 for the density: the energy EOS with gamma = 4 makes 75 C fluid balan
 fluid at (44/75)^(1/4) = 0.875 of its density, |drho| ~ 0.07 about the mean, plus
 particle-noise; 0.25 is half-way to the blow-up band's 0.5.
 """
+
 import numpy as np
 import pytest
 
@@ -21,11 +22,18 @@ from stability_helpers import FLOW_WITH_HEAT, assert_finite_snapshot, fluid_of
 pytestmark = pytest.mark.stability
 
 STEPS = 20000
-PLAIN = ["particles.dx=0.05", "time.end=1000.0", "time.output_interval=50.0", f"time.max_steps={STEPS}",
-         "physics.hydrostatic_reference=false", "initial.settle_time=0"]
+PLAIN = [
+    "particles.dx=0.05",
+    "time.end=1000.0",
+    "time.output_interval=50.0",
+    f"time.max_steps={STEPS}",
+    "physics.hydrostatic_reference=false",
+    "initial.settle_time=0",
+]
 AS_SHIPPED = ["particles.dx=0.05", "time.output_interval=50.0"]
-WITH_REFERENCE = FLOW_WITH_HEAT[:8] + ["hydrostatic_reference", "momentum+conduction", "hydrostatic_restore"] + \
-    FLOW_WITH_HEAT[-2:]
+WITH_REFERENCE = (
+    FLOW_WITH_HEAT[:8] + ["hydrostatic_reference", "momentum+conduction", "hydrostatic_restore"] + FLOW_WITH_HEAT[-2:]
+)
 
 
 @pytest.mark.parametrize("variant", ["plain-20000-steps", "as-shipped-to-end"])
@@ -60,7 +68,7 @@ def test_heated_box_long_run_conserves_mass_and_stays_inside(run_scene, variant)
         worst_density = max(worst_density, float(np.max(np.abs(fields["rho"][f] / 1000.0 - 1.0))))
     assert worst_density < 0.25, f"max |rho/rho0 - 1| = {worst_density:.4f}"
     mass = run.diagnostics()["total_mass"]
-    assert np.all(mass == mass[0])            # exactly, not approximately
+    assert np.all(mass == mass[0])  # exactly, not approximately
     assert run.fluid("m").size == n_fluid
     # wall particles never move
     walls = ~fluid_of(first)

@@ -18,6 +18,7 @@ delta-SPH does not stop the clumping (it smooths n; the attraction is in the pre
 but it removes the pressure noise and the particle-scale velocity noise: 30x less pressure noise
 and 7x less motion than the plain scheme, 60x and 16x less than the continuity equation alone.
 """
+
 import numpy as np
 import pytest
 
@@ -49,8 +50,14 @@ def measures(run):
         x, y, p = fields["x"][f], fields["y"][f], fields["p"][f]
         fit = np.polyval(np.polyfit(y, p, 1), y)
         speed2 = fields["vx"][f] ** 2 + fields["vy"][f] ** 2
-        out.append((min_pair_distance(x, y) / dx, float(np.abs(fields["rho"][f] / 1000.0 - 1.0).max()),
-                    float(np.sqrt(np.mean((p - fit) ** 2))), float(np.sqrt(speed2.mean()))))
+        out.append(
+            (
+                min_pair_distance(x, y) / dx,
+                float(np.abs(fields["rho"][f] / 1000.0 - 1.0).max()),
+                float(np.sqrt(np.mean((p - fit) ** 2))),
+                float(np.sqrt(speed2.mean())),
+            )
+        )
     return np.array(out)
 
 
@@ -70,16 +77,17 @@ def test_shifting_keeps_the_lattice_regular(run_scene):
     m = completed(run, pipeline_with("density", shifting=True))
     assert run.run_log()["kernels"]["shifting"]["calls"] == STEPS
     assert m[:, 0].min() > 0.75, f"clumped: min pair distance {m[:, 0].min():.3f} dx"
-    assert m[:, 1].max() < 0.08          # measured 0.040 (plain: 0.13)
-    assert m[-1, 2] < 20.0               # measured 4.8 Pa (plain: 136 Pa)
+    assert m[:, 1].max() < 0.08  # measured 0.040 (plain: 0.13)
+    assert m[-1, 2] < 20.0  # measured 4.8 Pa (plain: 136 Pa)
 
 
 def test_delta_sph_removes_pressure_noise_but_not_the_clumping(run_scene):
     plain = completed(run_scene(SCENE, TENSION), ISOTHERMAL_FLOW)
     alone = completed(run_scene(SCENE, TENSION + [CONTINUITY]), pipeline_with("continuity"))
-    delta = completed(run_scene(SCENE, TENSION + [CONTINUITY, "stabilisers.delta_sph=0.1"]),
-                      pipeline_with("continuity+delta_sph"))
-    half = len(plain) // 2   # the settled second half of the run
+    delta = completed(
+        run_scene(SCENE, TENSION + [CONTINUITY, "stabilisers.delta_sph=0.1"]), pipeline_with("continuity+delta_sph")
+    )
+    half = len(plain) // 2  # the settled second half of the run
     noise = {k: v[half:, 2].mean() for k, v in (("plain", plain), ("alone", alone), ("delta", delta))}
     motion = {k: v[half:, 3].mean() for k, v in (("plain", plain), ("alone", alone), ("delta", delta))}
     # the true behaviour: diffusion of n does not stop pairs attracting under tension
@@ -101,13 +109,17 @@ def test_stabilisers_default_off():
     assert scene["stabilisers"] == {"delta_sph": 0.0, "shifting": 0.0}
 
 
-@pytest.mark.parametrize("overrides, path, fix", [
-    (["stabilisers.delta_sph=0.1"], "stabilisers.delta_sph", 'particles.density = "continuity"'),
-    ([CONTINUITY, "stabilisers.shifting=0.5"], "stabilisers.shifting", 'particles.density = "summation"'),
-    (["stabilisers.shifting=0.5", "physics.motion=false"], "stabilisers.shifting", "physics.motion = true"),
-    (["stabilisers.shifting=-1"], "stabilisers.shifting", ">= 0"),
-    (['particles.density="sum"'], "particles.density", "'summation', 'continuity'"),
-], ids=["delta-needs-continuity", "shifting-needs-summation", "shifting-needs-motion", "negative", "choice"])
+@pytest.mark.parametrize(
+    "overrides, path, fix",
+    [
+        (["stabilisers.delta_sph=0.1"], "stabilisers.delta_sph", 'particles.density = "continuity"'),
+        ([CONTINUITY, "stabilisers.shifting=0.5"], "stabilisers.shifting", 'particles.density = "summation"'),
+        (["stabilisers.shifting=0.5", "physics.motion=false"], "stabilisers.shifting", "physics.motion = true"),
+        (["stabilisers.shifting=-1"], "stabilisers.shifting", ">= 0"),
+        (['particles.density="sum"'], "particles.density", "'summation', 'continuity'"),
+    ],
+    ids=["delta-needs-continuity", "shifting-needs-summation", "shifting-needs-motion", "negative", "choice"],
+)
 def test_stabiliser_options_are_validated(overrides, path, fix):
     with pytest.raises(SceneError) as err:
         tank(*overrides)

@@ -8,6 +8,7 @@ stops with the blow-up message (measured: t = 104.7 s); with impermeable walls (
 the run reaches 200 s with every particle inside, the mass exact and the density bounded
 (measured: rho/rho0 in [0.66, 1.61]; 13 868 reflections, the bottom rows keep pressing on the face).
 """
+
 import numpy as np
 import pytest
 
@@ -33,7 +34,7 @@ def test_impermeable_walls_keep_it_inside_to_the_end(run_scene):
     assert run.sim.state.t == 200.0
     pipeline = run.sim.pipeline.names()
     assert pipeline[:3] == FLOW_WITH_HEAT[:3] and "hydrostatic_reference" in pipeline
-    assert run.run_log()["wall_reflections"] > 0                 # the reflection did the work
+    assert run.run_log()["wall_reflections"] > 0  # the reflection did the work
     Lx, Ly = run.sim.layout.extent
     x, y = run.fluid("x"), run.fluid("y")
     assert len(x) == len(run.initial["x"][run.initial["kind"] == 0])
@@ -45,6 +46,7 @@ def test_impermeable_walls_keep_it_inside_to_the_end(run_scene):
 
 def test_reflection_mirrors_through_faces_and_out_of_bodies():
     from psph.physics.boundaries import reflect_at_walls
+
     kind = np.array([0, 0, 0, 0, 0, 1], np.int32)
     x = np.array([-0.1, 1.2, 0.5, 0.5, 0.65, -0.3])
     y = np.array([0.5, 0.5, -0.05, 0.5, 0.5, 0.5])
@@ -52,9 +54,9 @@ def test_reflection_mirrors_through_faces_and_out_of_bodies():
     vy = np.array([0.5, 0.0, -1.0, 0.1, 0.0, 0.0])
     bodies = np.array([[0.5, 0.5, 0.2]])
     n = reflect_at_walls(0, 6, kind, (0.0, 1.0, 0.0, np.inf), bodies, x, y, vx, vy)
-    assert n == 4                                          # the particle at the body's centre is left alone
-    assert (x[0], vx[0], vy[0]) == (0.1, 0.0, 0.5)         # through the left face: mirrored, v_n = 0
+    assert n == 4  # the particle at the body's centre is left alone
+    assert (x[0], vx[0], vy[0]) == (0.1, 0.0, 0.5)  # through the left face: mirrored, v_n = 0
     assert x[1] == pytest.approx(0.8) and vx[1] == 0.0
     assert (y[2], vy[2], vx[2]) == (0.05, 0.0, 0.3)
-    assert x[4] == pytest.approx(0.75) and vx[4] == 0.0    # inside the body: out to 2R - r, radial v removed
-    assert (x[5], vx[5]) == (-0.3, -1.0)                   # boundary particles never move
+    assert x[4] == pytest.approx(0.75) and vx[4] == 0.0  # inside the body: out to 2R - r, radial v removed
+    assert (x[5], vx[5]) == (-0.3, -1.0)  # boundary particles never move

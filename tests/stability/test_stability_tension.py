@@ -10,6 +10,7 @@ half expands into tension (static p_top = p_b - 100 Pa). Measured over 2000 step
 The other cures (delta-SPH density diffusion, particle shifting) are not scene options
 yet; they get their tests when they exist.
 """
+
 import numpy as np
 import pytest
 
@@ -28,13 +29,18 @@ def pair_distances(run):
     for fields, attrs in run.snapshots():
         assert_finite_snapshot(fields, attrs)
         f = fluid_of(fields)
-        out.append((min_pair_distance(fields["x"][f], fields["y"][f]) / dx, float(fields["p"][f].min()),
-                    float(np.abs(fields["rho"][f] / 1000.0 - 1.0).max())))
+        out.append(
+            (
+                min_pair_distance(fields["x"][f], fields["y"][f]) / dx,
+                float(fields["p"][f].min()),
+                float(np.abs(fields["rho"][f] / 1000.0 - 1.0).max()),
+            )
+        )
     return np.array(out)
 
 
 def test_plain_scheme_under_tension_clumps(run_scene):
-    run = run_scene(SCENE, [f"time.max_steps={STEPS}"])   # p_background = 0
+    run = run_scene(SCENE, [f"time.max_steps={STEPS}"])  # p_background = 0
     assert run.blowup is None and run.sim.steps_run == STEPS
     run.assert_pipeline(ISOTHERMAL_FLOW)
     d = pair_distances(run)

@@ -14,6 +14,7 @@ condition needs. The schema's [eos] table (psph.scene.schema), and so the README
   expansion:    p = c0^2 (rho - rho0 (1 - beta (T - T0))) + p_b
   stiffened:    p = (gamma - 1) rho cv (T + 273.15) - p_inf
 """
+
 import importlib
 import pkgutil
 
@@ -34,12 +35,13 @@ if len({law.ID for law in REGISTRY.values()}) != len(REGISTRY):
 
 LAWS = {name: law.ID for name, law in REGISTRY.items()}
 USES_TEMPERATURE = {law.ID: law.USES_TEMPERATURE for law in REGISTRY.values()}
-globals().update({name.upper(): law.ID for name, law in REGISTRY.items()})     # MORRIS, TAIT, ...
+globals().update({name.upper(): law.ID for name, law in REGISTRY.items()})  # MORRIS, TAIT, ...
 
 
 def schema_fields() -> dict:
     """The [eos] keys: law, the shared ones, then each law's own, in ID order."""
     from psph.spec import field
+
     fields = {"law": field("str", "equation of state")}
     used = {key for law in REGISTRY.values() for key in law.KEYS}
     fields.update({k: v for k, v in SHARED.items() if k in used})
@@ -60,23 +62,23 @@ def law_parameters(eos: dict) -> tuple:
 
 # --- dispatch on the law id: a chain of law tests generated from the registry (psph.jit)
 def _state_link(law, par, rho, rho0, T):
-    if law == LAW_ID:                               # noqa: F821 (globals of each specialised copy)
-        return LAW_STATE(par, rho, rho0, T)         # noqa: F821
-    return NEXT_STATE(law, par, rho, rho0, T)       # noqa: F821
+    if law == LAW_ID:  # noqa: F821 (globals of each specialised copy)
+        return LAW_STATE(par, rho, rho0, T)  # noqa: F821
+    return NEXT_STATE(law, par, rho, rho0, T)  # noqa: F821
 
 
 def _state_last(law, par, rho, rho0, T):
-    return LAW_STATE(par, rho, rho0, T)             # noqa: F821
+    return LAW_STATE(par, rho, rho0, T)  # noqa: F821
 
 
 def _density_link(law, par, p, rho0, T):
-    if law == LAW_ID:                               # noqa: F821
-        return LAW_DENSITY(par, p, rho0, T)         # noqa: F821
-    return NEXT_DENSITY(law, par, p, rho0, T)       # noqa: F821
+    if law == LAW_ID:  # noqa: F821
+        return LAW_DENSITY(par, p, rho0, T)  # noqa: F821
+    return NEXT_DENSITY(law, par, p, rho0, T)  # noqa: F821
 
 
 def _density_last(law, par, p, rho0, T):
-    return LAW_DENSITY(par, p, rho0, T)             # noqa: F821
+    return LAW_DENSITY(par, p, rho0, T)  # noqa: F821
 
 
 def _chain(laws, kind):

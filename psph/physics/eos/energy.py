@@ -1,4 +1,5 @@
 """The energy EOS (paper eq. 7): p = c0_sq T (rho/rho0)^gamma, T = U / cp (8); c = sqrt(gamma p / rho)."""
+
 import math
 
 from numba import njit
@@ -9,8 +10,7 @@ NAME = "energy"
 ID = 2
 USES_TEMPERATURE = True
 KEYS = {"c0_sq": REQUIRED, "gamma": REQUIRED}
-FIELDS = {"c0_sq": field("number", "energy-EOS constant c0^2 in p = c0^2 T (rho/rho0)^gamma", units="Pa/degC",
-                         gt=0.0)}
+FIELDS = {"c0_sq": field("number", "energy-EOS constant c0^2 in p = c0^2 T (rho/rho0)^gamma", units="Pa/degC", gt=0.0)}
 
 
 def parameters(eos: dict) -> tuple:

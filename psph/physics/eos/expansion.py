@@ -14,6 +14,7 @@ volumetric expansion coefficient beta (1/degC). Why this form:
 Choosing another T0 shifts p by the constant c0^2 rho0 beta (T0' - T0) only, which no pressure
 gradient sees (a closed box); p_b keeps p > 0 (no tensile instability).
 """
+
 import math
 
 from numba import njit
@@ -26,8 +27,13 @@ ID = 3
 USES_TEMPERATURE = True
 KEYS = {"c0": REQUIRED, "beta": REQUIRED, "T0": REQUIRED, "p_background": 0.0}
 FIELDS = {
-    "beta": field("number", "volumetric thermal expansion coefficient of the expansion law "
-                  "p = c0^2 (rho - rho0 (1 - beta (T - T0))) + p_background", units="1/degC", ge=0.0),
+    "beta": field(
+        "number",
+        "volumetric thermal expansion coefficient of the expansion law "
+        "p = c0^2 (rho - rho0 (1 - beta (T - T0))) + p_background",
+        units="1/degC",
+        ge=0.0,
+    ),
     "T0": temperature("reference temperature of the expansion law (rho = rho0 at p = p_background)"),
 }
 

@@ -1,4 +1,5 @@
 """Morris (paper eq. 5): p = c0^2 (rho - rho0) + p_b; sound speed c0."""
+
 import math
 
 from numba import njit
@@ -9,8 +10,8 @@ from psph.spec import REQUIRED
 NAME = "morris"
 ID = 0
 USES_TEMPERATURE = False
-KEYS = {"c0": REQUIRED, "p_background": 0.0}    # the scene keys of the law: required, or their default
-FIELDS = {}                                     # schema entries of keys no other law has (see common)
+KEYS = {"c0": REQUIRED, "p_background": 0.0}  # the scene keys of the law: required, or their default
+FIELDS = {}  # schema entries of keys no other law has (see common)
 
 
 def parameters(eos: dict) -> tuple:

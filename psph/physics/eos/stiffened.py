@@ -8,6 +8,7 @@ tension up to -p_inf); the pressure reads temperature, so heating expands the fl
 pressure: (d rho/dT)_p = -rho / T_K. The sound speed is the isentropic one,
 c^2 = gamma (p + p_inf) / rho (along an isentrope p + p_inf is proportional to rho^gamma).
 """
+
 import math
 
 from numba import njit
@@ -20,8 +21,12 @@ USES_TEMPERATURE = True
 KEYS = {"heat_capacity_ratio": REQUIRED, "cv": REQUIRED, "p_inf": REQUIRED}
 FIELDS = {
     "heat_capacity_ratio": field("number", "ratio of heat capacities gamma = cp/cv of the stiffened-gas law", gt=1.0),
-    "cv": field("number", "specific heat at constant volume of the stiffened-gas law "
-                "p = (gamma - 1) rho cv (T + 273.15) - p_inf", units="J/(kg K)", gt=0.0),
+    "cv": field(
+        "number",
+        "specific heat at constant volume of the stiffened-gas law p = (gamma - 1) rho cv (T + 273.15) - p_inf",
+        units="J/(kg K)",
+        gt=0.0,
+    ),
     "p_inf": field("number", "stiffening pressure p_inf of the stiffened-gas law", units="Pa", ge=0.0),
 }
 

@@ -1,4 +1,5 @@
 """Monaghan/Tait (paper eq. 6): p = B ((rho/rho0)^gamma - 1) + p_b, B = rho0 c0^2 / gamma."""
+
 import math
 
 from numba import njit
