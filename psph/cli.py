@@ -74,6 +74,16 @@ def _add_scene_args(p, default=None):
     )
 
 
+def _add_side_by_side_args(p, end_time_help):
+    """The options of the commands that run a scene several times and draw the runs side by side."""
+    p.add_argument("--end-time", type=_positive_number, help=end_time_help)
+    p.add_argument("--field", default="T", choices=["T", "speed", "p", "rho"], help="field drawn (default T)")
+    p.add_argument(
+        "--plot-only", action="store_true", help="do not run: redraw the figure and table from the runs already in OUT"
+    )
+    p.add_argument("--no-progress", action="store_true", help="do not show progress")
+
+
 def parser(prog="psph"):
     """prog: the name the user typed, "psph" (console script) or "python -m psph" (psph/__main__.py)."""
     ap = _Parser(
@@ -198,14 +208,7 @@ def parser(prog="psph"):
         help="the sweep axis, e.g. --sweep eos.c0_sq=0.005,0.01,0.05 (or give it as --set)",
     )
     p.add_argument("--out", help="output directory (default out/sweep-<scene>-<key>)")
-    p.add_argument(
-        "--end-time", type=_positive_number, help="simulated end time in s for every run (overrides time.end)"
-    )
-    p.add_argument("--field", default="T", choices=["T", "speed", "p", "rho"], help="field drawn (default T)")
-    p.add_argument(
-        "--plot-only", action="store_true", help="do not run: redraw the figure and table from the runs already in OUT"
-    )
-    p.add_argument("--no-progress", action="store_true", help="do not show progress")
+    _add_side_by_side_args(p, "simulated end time in s for every run (overrides time.end)")
     p = sub.add_parser(
         "compare-eos",
         help="run a scene under several equations of state, side by side",
@@ -218,12 +221,7 @@ def parser(prog="psph"):
     _add_scene_args(p)
     p.add_argument("--laws", default="morris,tait,energy", help="comma-separated laws (default morris,tait,energy)")
     p.add_argument("--out", help="output directory (default out/compare-eos-<scene>)")
-    p.add_argument("--end-time", type=_positive_number, help="simulated end time in s (overrides time.end)")
-    p.add_argument("--field", default="T", choices=["T", "speed", "p", "rho"], help="field drawn (default T)")
-    p.add_argument(
-        "--plot-only", action="store_true", help="do not run: redraw the figure and table from the runs already in OUT"
-    )
-    p.add_argument("--no-progress", action="store_true", help="do not show progress")
+    _add_side_by_side_args(p, "simulated end time in s (overrides time.end)")
     p = sub.add_parser(
         "dtconst",
         help="search the constant of the conduction time-step limit (eq. 4)",
