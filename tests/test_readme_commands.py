@@ -184,9 +184,9 @@ def test_readme_command_runs(cmd, tmp_path):
         # both rewrite what they manage (the lock, .venv): run them on a copy of the repository
         cwd = _scratch_copy(tmp_path / "repo")
     argv, how = ci_sized(cmd, tmp_path)
-    env = dict(os.environ, PSPH_SETUP_LOCKED="")
-    env.pop("PSPH_SETUP_LOCKED")
-    proc = subprocess.run(argv, cwd=cwd, capture_output=True, text=True, timeout=900, stdin=subprocess.DEVNULL, env=env)
+    # under ./run test the set-up lock is held by the ./run that started pytest (PSPH_SETUP_LOCKED is
+    # set): the ./run commands here inherit that, or they would wait for that lock forever
+    proc = subprocess.run(argv, cwd=cwd, capture_output=True, text=True, timeout=900, stdin=subprocess.DEVNULL)
     assert proc.returncode == 0, (
         f"README command `{cmd}` ({how}: {' '.join(argv)}) exited "
         f"{proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
