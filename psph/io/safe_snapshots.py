@@ -13,7 +13,8 @@ link per output), so rewriting it costs far less than the step itself.
 
 A failed write (disk full, permissions) removes its temporary file, leaves the index as it
 was and raises OutputError naming the last complete snapshot.  In mpio mode (parallel HDF5)
-the steps are written into snapshots.h5 itself, collectively, as psph.io.snapshots does.
+every rank writes its particles collectively into the step's temporary file, and rank 0 then
+syncs, renames and indexes it in the same way.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import os
 import h5py
 
 from psph.errors import OutputError
-from psph.io.snapshots import STEP_NAME, SnapshotWriter, step_name, write_step_group
+from psph.io.snapshots import SnapshotWriter, step_name, write_step_group
 
 STEP_DIR_SUFFIX = ".d"  # snapshots.h5 -> snapshots.d/
 
@@ -111,34 +112,61 @@ class SafeSnapshotWriter(SnapshotWriter):
         self._step_attrs = {}
         self.steps = {}  # rank 0: {index: time} of the complete steps in the index
         super().__init__(path, comm, scene_toml, version, mode, versions)
-        if self.mode == "mpio" and resume_after is not None:
-            with self._open_mpio("a") as f:  # collective: every rank drops the same groups
-                for key in list(f.keys()):
-                    match = STEP_NAME.match(key)
-                    if match and int(match.group(1)) > resume_after:
-                        del f[key]
-                for key, value in self._root_attrs.items():
-                    f.attrs[key] = value
 
     @property
     def step_dir(self) -> str:
         return step_directory(self.path)
 
-    def _open_mpio(self, file_mode):
-        if file_mode == "w" and self.resume_after is not None:
-            file_mode = "a"
-        return super()._open_mpio(file_mode)
+    def _create_mpio(self):
+        # the same layout as the gathered writer: rank 0 keeps the index and the step directory
+        self._on_root(self._create_serial)
 
     def write(self, index, time, step, fields, attrs=None):
         """As SnapshotWriter.write, plus the group attributes ``attrs`` (written before
         ``complete``)."""
         self._step_attrs = dict(attrs or {})
         super().write(index, time, step, fields)
-        if self.mode == "mpio" and self._step_attrs:
-            with self._open_mpio("a") as f:
-                group = f[step_name(index)]
-                for key, value in self._step_attrs.items():
-                    group.attrs[key] = value
+
+    def _write_mpio(self, index, time, step, fields):
+        """Every rank writes its particles collectively into a temporary step file; rank 0 then
+        syncs and renames it and writes the index, as the gathered writer does."""
+        final = os.path.join(self.step_dir, step_file_name(index))
+        temporary = os.path.join(self.step_dir, "." + step_file_name(index) + ".tmp")
+        failed = 0
+        try:
+            super()._write_mpio(index, time, step, fields, path=temporary, file_mode="w", attrs=self._step_attrs)
+        except OSError:
+            failed = 1
+        if self.comm.sum_int(failed):
+            if self.comm.rank == 0 and os.path.exists(temporary):
+                os.remove(temporary)
+            raise self.output_error(
+                OSError(errno.EIO, "parallel HDF5 write failed"), f"{step_name(index)} (t = {time:.6g} s)"
+            )
+        self._on_root(self._publish, final, temporary, index, time)
+
+    def _publish(self, final, temporary, index, time):
+        try:
+            fd = os.open(temporary, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+            os.replace(temporary, final)
+            self._add_step(index, time)
+        except OSError as exc:
+            raise self.output_error(exc, f"{step_name(index)} (t = {time:.6g} s)") from exc
+
+    def _add_step(self, index, time):
+        """Step ``index`` is complete on disk: list it in the index (later steps are replaced)."""
+        kept = self.steps
+        self.steps = {k: t for k, t in kept.items() if k < index}
+        self.steps[index] = float(time)
+        try:
+            self._write_index()
+        except OSError:
+            self.steps = kept
+            raise
 
     def last_complete(self) -> str:
         """'Step#K (t = ... s) in PATH', or that there is none (rank 0)."""
@@ -207,13 +235,6 @@ class SafeSnapshotWriter(SnapshotWriter):
 
         try:
             write_atomically(os.path.join(self.step_dir, step_file_name(index)), fill)
-            kept = self.steps
-            self.steps = {k: t for k, t in kept.items() if k < index}  # later steps are replaced
-            self.steps[index] = float(time)
-            try:
-                self._write_index()
-            except OSError:
-                self.steps = kept
-                raise
+            self._add_step(index, time)
         except OSError as exc:
             raise self.output_error(exc, f"{step_name(index)} (t = {time:.6g} s)") from exc

@@ -179,11 +179,14 @@ class SnapshotWriter:
             **{f"{name}_version": str(value) for name, value in (versions or {}).items()},
         }
         if mode == "mpio":
-            with self._open_mpio("w") as f:
-                for key, value in self._root_attrs.items():
-                    f.attrs[key] = value
+            self._create_mpio()
         else:
             self._on_root(self._create_serial)
+
+    def _create_mpio(self):
+        with self._open_mpio("w") as f:
+            for key, value in self._root_attrs.items():
+                f.attrs[key] = value
 
     # -- helpers ---------------------------------------------------------------------------
     def _open_mpio(self, file_mode):
@@ -263,7 +266,9 @@ class SnapshotWriter:
         with h5py.File(self.path, "a") as f:
             write_step_group(f, index, time, step, self.sorted_columns(gathered))
 
-    def _write_mpio(self, index, time, step, fields):
+    def _write_mpio(self, index, time, step, fields, path=None, file_mode="a", attrs=None):
+        """Collective write of Step#index into ``path`` (default the snapshot file itself), opened
+        with ``file_mode``; ``attrs`` go on the group before ``complete``."""
         comm = self.comm
         ids = np.asarray(fields["id"], dtype=np.int64)
         n_total = comm.sum_int(len(ids))
@@ -283,7 +288,11 @@ class SnapshotWriter:
 
         dxpl = self._collective_dxpl()
         name = step_name(index)
-        with self._open_mpio("a") as f:
+        target = self.path if path is None else path
+        with h5py.File(target, file_mode, driver="mpio", comm=comm.mpi) as f:
+            if file_mode == "w":
+                for key, value in self._root_attrs.items():
+                    f.attrs[key] = value
             if name in f:
                 del f[name]
             group = f.create_group(name)
@@ -292,6 +301,8 @@ class SnapshotWriter:
                 write_id_runs(dset, sorted_ids, np.asarray(fields[field])[order], dxpl=dxpl)
             group.attrs["time"] = float(time)
             group.attrs["step"] = int(step)
+            for key, value in (attrs or {}).items():
+                group.attrs[key] = value
             f.flush()
             group.attrs["complete"] = np.int32(1)
             f.flush()

@@ -4,6 +4,7 @@ Run: mpiexec -n 2 python -m pytest --with-mpi tests/mpi/test_io_mpi.py
 The mpio test runs only with an MPI-enabled h5py (.venv-mpio) and skips otherwise.
 """
 
+import os
 import shutil
 import tempfile
 
@@ -179,3 +180,46 @@ def test_mpio_writer_matches_gather_writer(comm, shared_dir):
         assert_same_file(mpio_path, gather_path)
         with h5py.File(mpio_path, "r") as f:
             assert f.attrs["writer"] == "mpio"
+
+
+@pytest.mark.mpio
+def test_mpio_run_stays_readable_when_a_step_write_is_cut_short(comm, shared_dir):
+    """The mpio writer keeps the gathered writer's guarantee: each step is its own file, renamed
+    into place when complete, so a write killed half-way leaves only a temporary file behind."""
+    if not h5py.get_config().mpi:
+        pytest.skip("h5py built without MPI (use .venv-mpio: ./run setup --parallel-hdf5)")
+    from psph.io.safe_snapshots import SafeSnapshotWriter, step_directory
+
+    path = f"{shared_dir}/run/snapshots.h5"
+    if comm.rank == 0:
+        os.makedirs(os.path.dirname(path))
+    comm.barrier()
+
+    def write(writer, step):
+        fields = owned_by(global_particles(step), comm.rank, comm.size)
+        writer.write(step, 0.25 * step, 10 * step, fields)
+
+    writer = SafeSnapshotWriter(path, comm, SCENE, "0.1.0", mode="mpio")
+    write(writer, 0)
+    write(writer, 1)
+    comm.barrier()
+    torn = os.path.join(step_directory(path), ".step-000002.h5.tmp")
+    if comm.rank == 0:  # a collective write of Step#2 killed half-way
+        with open(torn, "wb") as f:
+            f.write(b"\x89HDF\r\n\x1a\n" + b"\0" * 100)
+    comm.barrier()
+    seen = None
+    if comm.rank == 0:
+        with h5py.File(path, "r") as f:
+            seen = (f.attrs["writer"], sorted(f), [int(f[k].attrs["complete"]) for k in sorted(f)])
+        got, _ = read_snapshot(path, 1)
+    comm.barrier()
+    resumed = SafeSnapshotWriter(path, comm, SCENE, "0.1.0", mode="mpio", resume_after=1)
+    write(resumed, 2)
+    comm.barrier()
+    if comm.rank == 0:
+        assert seen == ("mpio", ["Step#0", "Step#1"], [1, 1])
+        assert np.array_equal(got["T"], global_particles(1)["T"][np.argsort(global_particles(1)["id"])])
+        with h5py.File(path, "r") as f:
+            assert sorted(f) == ["Step#0", "Step#1", "Step#2"]
+        assert not os.path.exists(torn)
