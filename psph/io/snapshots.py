@@ -288,8 +288,11 @@ class SnapshotWriter:
 
         dxpl = self._collective_dxpl()
         name = step_name(index)
-        target = self.path if path is None else path
-        with h5py.File(target, file_mode, driver="mpio", comm=comm.mpi) as f:
+        if path is None:
+            opened = self._open_mpio(file_mode)
+        else:
+            opened = h5py.File(path, file_mode, driver="mpio", comm=comm.mpi)
+        with opened as f:
             if file_mode == "w":
                 for key, value in self._root_attrs.items():
                     f.attrs[key] = value
