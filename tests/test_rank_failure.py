@@ -22,10 +22,11 @@ DEADLINE = 30.0  # seconds; a hang is the failure this test exists to catch
 SCRIPT = textwrap.dedent("""
     import sys
     from mpi4py import MPI
-    from psph import pipeline
+    import importlib
     rank, stage, after, out = int(sys.argv[1]), sys.argv[2], int(sys.argv[3]), sys.argv[4]
     if MPI.COMM_WORLD.Get_rank() == rank:
-        cls = getattr(pipeline, stage)
+        module, name = stage.split(":")
+        cls = getattr(importlib.import_module(module), name)
         original, calls = cls.run, [0]
         def failing(self, s):
             calls[0] += 1
@@ -69,9 +70,9 @@ def run_job(args, tmp_path):
 @pytest.mark.parametrize(
     "rank, stage, after",
     [
-        (1, "Rates", 5),  # mid-run, on the rank that does no I/O
-        (0, "Rates", 5),  # mid-run, on the rank that writes snapshots and the run log
-        (1, "Density", 0),  # in the setup stages, inside Simulation()
+        (1, "psph.effects.rates:Rates", 5),  # mid-run, on the rank that does no I/O
+        (0, "psph.effects.rates:Rates", 5),  # mid-run, on the rank that writes snapshots and the run log
+        (1, "psph.effects.density:Density", 0),  # in the setup stages, inside Simulation()
     ],
     ids=["rank1-mid-run", "rank0-mid-run", "rank1-setup"],
 )

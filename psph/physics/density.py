@@ -68,6 +68,9 @@ def number_density(i0, i1, nb, kp, fields):
     _summation(i0, i1, nb, kp, (x, y), (n,))
 
 
+MASS_DENSITY = Fields(order=("m", "n", "rho"), writes=("rho",))
+
+
 @njit(cache=True)
 def mass_density(i0, i1, m, n, rho):
     for i in range(i0, i1):

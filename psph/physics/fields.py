@@ -22,3 +22,11 @@ class Fields:
 
     def arrays(self, P) -> tuple:
         return tuple(P[f] for f in self.order)
+
+
+def combine(*declarations: Fields) -> Fields:
+    """The fields of a stage that runs several kernels: the union of their declarations."""
+    merged = [
+        tuple(dict.fromkeys(f for d in declarations for f in getattr(d, part))) for part in ("order", "writes", "halo")
+    ]
+    return Fields(*merged)

@@ -6,7 +6,8 @@ import pytest
 
 from psph.parallel import Comm
 from psph.particles import FLUID
-from psph.pipeline import Density, Neighbours
+from psph.effects.density import Density
+from psph.effects.neighbours import Neighbours
 from psph.scene import load_scene
 from psph.simulation import Simulation
 from psph.sph.neighbours import Grid

@@ -23,6 +23,7 @@ from numba import njit
 from psph.jit import specialise
 from psph.particles import FLUID
 from psph.physics.eos.common import SHARED
+from psph.physics.fields import Fields
 
 REGISTRY = {}
 for _info in pkgutil.iter_modules(__path__):
@@ -108,6 +109,9 @@ def sound_speed_of(law, par, rho, rho0, T):
     return state_of(law, par, rho, rho0, T)[1]
 
 
+PRESSURE = Fields(order=("kind", "rho", "rho0", "T", "p"), writes=("p",))
+
+
 @njit(cache=True)
 def pressure(i0, i1, law, par, kind, rho, rho0, T, p):
     """p on owned fluid particles; returns their largest sound speed (for the CFL limit).
@@ -119,6 +123,9 @@ def pressure(i0, i1, law, par, kind, rho, rho0, T, p):
             if c > c_max:
                 c_max = c
     return c_max
+
+
+TEMPERATURE = Fields(order=("kind", "U", "cp", "T"), writes=("T",))
 
 
 @njit(cache=True)

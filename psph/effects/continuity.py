@@ -1,0 +1,53 @@
+"""particles.density = "continuity": dn/dt = sum (v_i - v_j).grad W (+ delta-SPH diffusion,
+stabilisers.delta_sph; psph.physics.density, psph.physics.stabilisers).
+
+In a step it runs where summation density would, after the drift and the cell-list rebuild: the
+rate at the drifted positions with the half-step velocities, then the second half kick of n (the
+first is in the first kick, with this same rate from the step before), so the EOS sees n at the new
+time, as it would with summation. In the setup it only evaluates the first rate, after the rates
+(phase density_rate). Boundary n is the wall condition's, from the previous wall_pressure stage
+(lagged, in the diffusion term only).
+"""
+
+from psph.effects import Stage, effect
+from psph.effects.density import continuity
+from psph.effects.kick import NUMBER_DENSITY
+from psph.physics import density, eos, integrate
+from psph.physics.fields import Fields, combine
+
+
+def reference_sound_speed(scene, layout) -> float:
+    """c0 of the delta-SPH term: the largest sound speed of fluid at rest density over the initial
+    temperatures (c0 itself for the Morris and Tait laws). A scene constant: the same on every rank."""
+    law, par = eos.law_parameters(scene["eos"])
+    return max(eos.reference_sound_speed(law, par, rho0, T) for rho0 in layout.fluid_rho0 for T in layout.T_range)
+
+
+def diffusion(ctx) -> float:
+    """2 delta h c0, the delta-SPH coefficient (0 = off)."""
+    delta = float(ctx.scene.get("stabilisers", {}).get("delta_sph", 0.0))
+    if delta <= 0:
+        return 0.0
+    return 2.0 * delta * ctx.layout.h * reference_sound_speed(ctx.scene, ctx.layout)
+
+
+@effect("continuity_density_rate", "density_rate", wanted=continuity, loops=("setup",))
+@effect("continuity_density", "density", wanted=continuity, loops=("step",))
+class ContinuityDensity(Stage):
+    def __init__(self, diffusion: float, kick: bool):
+        self.diffusion, self.kick = diffusion, kick  # diffusion = 2 delta h c0
+        self.name = "continuity" + ("+delta_sph" if diffusion > 0 else "")
+        diffused = Fields(order=("n",), halo=("n",)) if diffusion > 0 else Fields(order=())
+        kicked = (NUMBER_DENSITY, density.MASS_DENSITY) if kick else ()
+        self.fields = combine(density.CONTINUITY, diffused, *kicked)
+
+    @classmethod
+    def build(cls, ctx):
+        return cls(diffusion(ctx), kick=ctx.loop == "step")
+
+    def run(self, s):
+        P = s.P
+        density.number_density_rate(s.i0, s.i1, s.nb, s.kp, self.diffusion, density.CONTINUITY.arrays(P))
+        if self.kick:
+            integrate.kick_number_density(s.i0, s.i1, P["kind"], 0.5 * s.dt, P["n"], P["dndt"])
+            density.mass_density(s.i0, s.i1, *density.MASS_DENSITY.arrays(P))

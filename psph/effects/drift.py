@@ -1,0 +1,15 @@
+"""Positions advance a whole step with the half-step velocities (psph.physics.integrate.drift)."""
+
+from psph.effects import Stage, effect
+from psph.physics import integrate
+from psph.physics.fields import Fields
+
+
+@effect("drift", "drift", wanted=lambda ctx: ctx.physics.motion, loops=("step",))
+class Drift(Stage):
+    name = "drift"
+    fields = Fields(order=("kind", "x", "y", "vx", "vy"), writes=("x", "y"))
+
+    def run(self, s):
+        P = s.P
+        integrate.drift(s.i0, s.i1, P["kind"], s.dt, P["x"], P["y"], P["vx"], P["vy"])
