@@ -3,7 +3,7 @@
 Settling (Simulation.settle), the run loop (Simulation.run), the bench and the studies all call
 step().  Output, diagnostics, the run log and progress are RunObservers of the run, told after
 every step and at every output, not branches of the loop.  SIGINT and SIGTERM during a run set
-a stop request that travels in the step's global MIN reduce (psph.pipeline.TimeStep), so every
+a stop request that travels in the step's global MIN reduce (psph.effects.timestep), so every
 rank stops at the same step boundary; a run stopped between outputs writes a checkpoint that
 --restart continues from (psph.io.restart).
 """

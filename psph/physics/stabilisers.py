@@ -12,7 +12,7 @@ or at a free surface, neither of which the closed, Morris-law tanks here have. W
 grad_i W_ij = r_ij F_ij (F = W'/r < 0), r_ji . grad_i W_ij / |r_ij|^2 = -F_ij, so a pair adds
 2 delta h c0 (n_j - n_i) (-F_ij) / n_j: a diffusion of n that damps its particle-scale noise.
 
-Particle shifting (Xu et al. 2009; Lind et al. 2012), at the end of a step (psph.pipeline.Shifting):
+Particle shifting (Xu et al. 2009; Lind et al. 2012), at the end of a step (psph.effects.shifting):
     dr_i = -A h^2 grad C_i,   grad C_i = sum_j V_j (1 + R (W_ij / W(dx))^4) grad_i W_ij
 with V_j = 1/n_j for fluid and the lattice volume m_j/rho0_j = 1/n0 for boundary particles (their n
 is the wall condition's and says nothing about where they sit: with it, a compressed bottom layer
