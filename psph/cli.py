@@ -213,13 +213,18 @@ def parser(prog="psph"):
         "compare-eos",
         help="run a scene under several equations of state, side by side",
         description="Run SCENE once per EOS law into OUT/<law>/ and compare them (table, "
-        "OUT/compare-eos.csv, OUT/compare-eos.png). morris/tait take c0 from --set eos.c0, else "
-        "the scene's, else the energy law's sound speed sqrt(gamma c0_sq T0 / rho0) at the initial "
-        "T; energy takes c0_sq/gamma from --set, else the scene's, else the paper's 0.05/4; tait's "
-        "gamma defaults to 7. A --set eos.KEY applies to every law that uses KEY.",
+        "OUT/compare-eos.csv, OUT/compare-eos.png). Each law's keys come from --set eos.KEY, else the "
+        "scene's (c0 and p_background also from a scene under another law), else the law's defaults "
+        "(energy: the paper's c0_sq 0.05, gamma 4; tait: gamma 7); a missing c0 is the scene law's sound "
+        "speed at rho0 and the initial T (energy: sqrt(gamma c0_sq T0 / rho0)). A --set eos.KEY applies to "
+        "every law that uses KEY.",
     )
     _add_scene_args(p)
-    p.add_argument("--laws", default="morris,tait,energy", help="comma-separated laws (default morris,tait,energy)")
+    p.add_argument(
+        "--laws",
+        default="morris,tait,energy",
+        help="comma-separated laws of psph/physics/eos/ (default morris,tait,energy)",
+    )
     p.add_argument("--out", help="output directory (default out/compare-eos-<scene>)")
     _add_side_by_side_args(p, "simulated end time in s (overrides time.end)")
     p = sub.add_parser(

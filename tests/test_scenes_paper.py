@@ -17,10 +17,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from psph.errors import SceneError
 from psph.io.snapshots import list_steps, read_snapshot
 from psph.scene import list_builtin, load_scene
 from psph.scene.layout import build_layout
-from psph.studies.compare import energy_sound_speed, law_scenes
+from psph.studies.compare import law_scenes
 from psph.studies.sweep import fluid_measures, sweep_axis
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -214,7 +215,7 @@ def compare(tmp_path, scene, *sets, end):
 
 def test_compare_eos_gives_each_law_its_parameters():
     scenes = law_scenes("pipe", ["particles.dx=0.05"], ["morris", "tait", "energy"])
-    c = energy_sound_speed(0.05, 4.0, 40.0, 1000.0)
+    c = math.sqrt(4.0 * 0.05 * 40.0 / 1000.0)  # the energy law's sound speed sqrt(gamma c0_sq T0 / rho0)
     assert scenes["morris"]["eos"] == {"law": "morris", "c0": c, "p_background": 0.0}
     assert scenes["tait"]["eos"] == {"law": "tait", "c0": c, "gamma": 7.0, "p_background": 0.0}
     assert scenes["energy"]["eos"] == {"law": "energy", "c0_sq": 0.05, "gamma": 4.0}
@@ -222,6 +223,29 @@ def test_compare_eos_gives_each_law_its_parameters():
     assert given["tait"]["eos"]["c0"] == 0.3 and given["tait"]["eos"]["gamma"] == 2.0
     assert given["energy"]["eos"]["gamma"] == 2.0
     assert all(sc["particles"]["dx"] == 0.05 for sc in scenes.values())
+
+
+def test_compare_eos_takes_every_law_of_the_registry():
+    from psph.physics import eos
+    from psph.studies.compare import parse_laws
+
+    assert parse_laws(",".join(eos.REGISTRY)) == list(eos.REGISTRY)
+    # a law's required key that no rule supplies is named
+    with pytest.raises(SceneError, match="eos.heat_capacity_ratio: law 'stiffened' needs it"):
+        law_scenes("pipe", ["particles.dx=0.05"], ["stiffened"])
+    stiff = ["eos.heat_capacity_ratio=1.4", "eos.cv=718.0", "eos.p_inf=0.0", "eos.beta=2e-4", "eos.T0=40.0"]
+    scenes = law_scenes("pipe", ["particles.dx=0.05", *stiff], ["stiffened", "expansion", "morris"])
+    assert scenes["stiffened"]["eos"] == {"law": "stiffened", "heat_capacity_ratio": 1.4, "cv": 718.0, "p_inf": 0.0}
+    c = scenes["morris"]["eos"]["c0"]
+    assert scenes["expansion"]["eos"] == {"law": "expansion", "c0": c, "beta": 2e-4, "T0": 40.0, "p_background": 0.0}
+    # c0 and p_background carry over from a scene under another law that has them
+    tait = str(ROOT / "tests" / "stability" / "scenes" / "gamma7-tait.toml")
+    own = load_scene(tait)["eos"]
+    assert law_scenes(tait, [], ["morris"])["morris"]["eos"] == {
+        "law": "morris",
+        "c0": own["c0"],
+        "p_background": own["p_background"],
+    }
 
 
 @pytest.mark.slow

@@ -1,13 +1,15 @@
 """`python -m psph compare-eos SCENE --laws morris,tait,energy`: one scene under several EOS laws.
 
-Each law gets the parameters it needs, and only those (validation rejects the others):
-  energy  c0_sq and gamma: --set eos.c0_sq / eos.gamma, else the scene's (if it uses the energy
-          law), else the paper's c0_sq = 0.05, gamma = 4;
-  morris  c0: --set eos.c0, else the scene's (if it uses morris or tait), else the energy law's
-          sound speed at the initial temperature, c = sqrt(gamma c0_sq T0 / rho0), so both
-          laws see the same stiffness at the start; p_background: --set or the scene's, else 0;
-  tait    c0 as morris; gamma: --set eos.gamma, else the scene's tait gamma, else 7.
-A --set eos.KEY applies to every compared law that uses KEY. Other --set values apply to all.
+The laws are those of the EOS registry (psph.physics.eos). Each law gets the keys it declares
+(its KEYS), and only those (validation rejects the others); each key's value is, in this order:
+  1. --set eos.KEY (a --set eos.KEY applies to every compared law that uses KEY);
+  2. the scene's, if its own law is this one, or for the keys that mean the same in every law
+     (c0, p_background) if its law has the key;
+  3. the law's COMPARE_DEFAULTS (energy: the paper's c0_sq = 0.05, gamma = 4), else its KEYS default
+     (tait: gamma = 7; p_background = 0);
+  4. for c0: the sound speed of the scene's own law at rho0 and the initial temperature (energy:
+     c = sqrt(gamma c0_sq T0 / rho0)), so the laws see the same stiffness at the start.
+A key none of these gives is an error naming it (give it with --set). Other --set values apply to all.
 
 Each law runs (one after another) into OUT/<law>/; rank 0 then prints a table side by side
 and writes OUT/compare-eos.csv (values at the last snapshot, fluid only: max speed, kinetic
@@ -23,6 +25,8 @@ import os
 import time
 
 from psph.errors import PsphError, SceneError
+from psph.physics import eos
+from psph.spec import REQUIRED
 from psph.studies.sweep import (
     METRICS,
     RUN_COLUMNS,
@@ -36,10 +40,9 @@ from psph.studies.sweep import (
     write_csv,
 )
 
-LAWS = ("morris", "tait", "energy")
-LAW_KEYS = {"morris": ("c0", "p_background"), "tait": ("c0", "gamma", "p_background"), "energy": ("c0_sq", "gamma")}
-PAPER_ENERGY = {"c0_sq": 0.05, "gamma": 4.0}  # Figs. 1 and 2 of the paper
-TAIT_GAMMA = 7.0
+LAWS = tuple(eos.REGISTRY)
+LAW_KEYS = {name: tuple(law.KEYS) for name, law in eos.REGISTRY.items()}
+SAME_MEANING = ("c0", "p_background")  # keys a law takes over from a scene under another law
 
 
 def parse_laws(text) -> list[str]:
@@ -54,40 +57,48 @@ def parse_laws(text) -> list[str]:
     return laws
 
 
-def energy_sound_speed(c0_sq, gamma, T, rho0) -> float:
-    """c = sqrt(dp/drho) of eq. 7 at rho = rho0: sqrt(gamma c0_sq T / rho0)."""
-    return math.sqrt(gamma * c0_sq * T / rho0)
+def scene_sound_speed(base_scene, user_eos: dict) -> float:
+    """The sound speed of the scene's own law (with the --set values it uses) at rest density and
+    the initial temperature."""
+    table = dict(base_scene["eos"])
+    table.update({k: v for k, v in user_eos.items() if k in LAW_KEYS[table["law"]]})
+    law, par = eos.law_parameters(table)
+    T0, rho0 = float(base_scene["initial"]["T"]), float(base_scene["material"]["rho0"])
+    c = eos.reference_sound_speed(law, par, rho0, T0)
+    if not (math.isfinite(c) and c > 0):
+        raise PsphError(
+            f"initial.T = {T0:g} C: the {table['law']} law has no sound speed there to give the other laws' c0; "
+            "give --set eos.c0=..."
+        )
+    return c
 
 
 def law_parameters(base_scene, user_eos: dict, laws) -> dict:
     """{law: eos table} for each law (see the module docstring for where each value comes from)."""
     base = base_scene["eos"]
-    base_law = base["law"]
-    T0, rho0 = float(base_scene["initial"]["T"]), float(base_scene["material"]["rho0"])
-    energy = {
-        k: float(user_eos.get(k, base[k] if base_law == "energy" else PAPER_ENERGY[k])) for k in ("c0_sq", "gamma")
-    }
-    if T0 <= 0:
-        raise PsphError(
-            f"initial.T = {T0:g} C: the energy law needs T > 0 for its sound speed; "
-            "give --set eos.c0=... for morris/tait"
-        )
-    if "c0" in user_eos:
-        c0 = float(user_eos["c0"])
-    elif base_law in ("morris", "tait"):
-        c0 = float(base["c0"])
-    else:
-        c0 = energy_sound_speed(energy["c0_sq"], energy["gamma"], T0, rho0)
-    p_b = float(user_eos.get("p_background", base.get("p_background", 0.0) or 0.0))
     tables = {}
-    for law in laws:
-        if law == "energy":
-            tables[law] = dict(law=law, **energy)
-        elif law == "morris":
-            tables[law] = dict(law=law, c0=c0, p_background=p_b)
-        else:
-            gamma = user_eos.get("gamma", base["gamma"] if base_law == "tait" else TAIT_GAMMA)
-            tables[law] = dict(law=law, c0=c0, gamma=float(gamma), p_background=p_b)
+    for name in laws:
+        law = eos.REGISTRY[name]
+        defaults = getattr(law, "COMPARE_DEFAULTS", {})
+        table = {"law": name}
+        for key, default in law.KEYS.items():
+            if key in user_eos:
+                value = user_eos[key]
+            elif key in base and (base["law"] == name or key in SAME_MEANING):
+                value = base[key]
+            elif key in defaults:
+                value = defaults[key]
+            elif default != REQUIRED:
+                value = default
+            elif key == "c0":
+                value = scene_sound_speed(base_scene, user_eos)
+            else:
+                raise SceneError(
+                    f"eos.{key}",
+                    f"law {name!r} needs it and the scene's law {base['law']!r} has none; give --set eos.{key}=...",
+                )
+            table[key] = float(value or 0.0)
+        tables[name] = table
     return tables
 
 
@@ -104,8 +115,9 @@ def law_scenes(scene_name, overrides, laws, end_time=None) -> dict:
             name = key[4:]
             if name == "law":
                 raise PsphError("--set eos.law: compare-eos chooses the law; list the laws with --laws")
-            if name not in {k for keys in LAW_KEYS.values() for k in keys}:
-                raise SceneError(key, "unknown key; the EOS keys are c0, gamma, p_background, c0_sq")
+            known = list(dict.fromkeys(k for keys in LAW_KEYS.values() for k in keys))
+            if name not in known:
+                raise SceneError(key, f"unknown key; the EOS keys are {', '.join(known)}")
             eos_items[name] = parse_value(text)
         else:
             others.append(item)

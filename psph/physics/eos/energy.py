@@ -10,6 +10,7 @@ NAME = "energy"
 ID = 2
 USES_TEMPERATURE = True
 KEYS = {"c0_sq": REQUIRED, "gamma": REQUIRED}
+COMPARE_DEFAULTS = {"c0_sq": 0.05, "gamma": 4.0}  # compare-eos from a scene under another law: the paper's Figs. 1, 2
 FIELDS = {"c0_sq": field("number", "energy-EOS constant c0^2 in p = c0^2 T (rho/rho0)^gamma", units="Pa/degC", gt=0.0)}
 
 
