@@ -186,3 +186,17 @@ def upper_segments(nb, i):
     if col + 1 < ncols:
         return b1, cell_start[(col + 1) * ncy + r0], cell_start[(col + 1) * ncy + r1 + 1]
     return b1, 0, 0
+
+
+def cell_list(x, y, cell: float):
+    """The cell list of a set of points on one process (a snapshot, sample points): a grid of cells
+    >= `cell` over their bounding box. Returns (order, nb): x[order], y[order] are in the fixed
+    (column, row, index) order the pair loops walk, and nb is their cell list."""
+    n = len(x)
+    grid = Grid(float(np.min(x)), float(np.min(y)), float(np.max(x)), float(np.max(y)), cell)
+    cx, cy = np.empty(n, np.int64), np.empty(n, np.int64)
+    cell_coordinates(x, y, grid.x0, grid.y0, 1.0 / grid.cell, grid.ncx, grid.ncy, cx, cy)
+    order = np.empty(n, np.int64)
+    start = np.empty(grid.ncx * grid.ncy + 1, np.int64)
+    sort_by_cell(cx, cy, np.arange(n, dtype=np.int64), 0, grid.ncx, grid.ncy, order, start)
+    return order, (cx[order], cy[order], start, 0, grid.ncx, grid.ncy)

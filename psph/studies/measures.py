@@ -32,12 +32,12 @@ import os
 import tomllib
 
 import numpy as np
-from numba import njit
-
 from psph.errors import PsphError
 from psph.particles import FLUID, WALL
 from psph.physics.conduction import ETA2_OVER_H2, conduction_pair
 from psph.sph.kernels import KERNELS, SUPPORT, kernel_f, kernel_w, lattice_laplacian_ratio, normalisation
+from psph.sph.neighbours import cell_list
+from psph.sph.pairs import pair_loop, pair_term
 from psph.studies.references import DE_VAHL_DAVIS_1983, de_vahl_davis
 
 SAMPLES = 801
@@ -45,45 +45,111 @@ MLS_MIN = 10  # particles in reach for a quadratic fit (6 unknowns)
 QUANTITIES = ("nusselt", "velocity", "all")
 
 
-# --------------------------------------------------------------------------- kernels
-@njit(cache=True)
-def wall_heat_flow(xf, yf, Tf, nf, kappa_f, xw, yw, Tw, nw, kappa_w, kernel, h, sigma, support2, eta2, per_wall):
-    """Heat per unit time flowing from the wall particles (w) into the fluid particles (f), using the
-    solver's conduction pair term (uncalibrated: multiply by the conduction scale). per_wall[j]
-    receives wall particle j's share. Brute force: only particles near one wall are passed."""
-    inv_h = 1.0 / h
-    total = 0.0
-    for j in range(xw.shape[0]):
-        share = 0.0
-        for i in range(xf.shape[0]):
-            dx = xf[i] - xw[j]
-            dy = yf[i] - yw[j]
-            r2 = dx * dx + dy * dy
-            if r2 >= support2:
-                continue
-            F = kernel_f(kernel, (r2**0.5) * inv_h, sigma, h)
-            share += conduction_pair(F, r2, eta2, kappa_f, kappa_w, Tf[i], Tw[j], nf[i], nw[j])
-        per_wall[j] = share
-        total += share
-    return total
+# --------------------------------------------------------------------------- pair passes (psph.sph.pairs)
+# Both measures are gathers of the pair loop over a cell list of the snapshot (psph.sph.neighbours.
+# cell_list): the `source` points (a wall's particles, the sample points of a line) sum over their
+# `neighbour` particles (fluid) within the support; other particles take no part.
+NEIGHBOUR, SOURCE, APART = 0, 1, 2
 
 
-@njit(cache=True)
-def shepard_interpolate(px, py, x, y, v, kernel, h, sigma, support2, out):
-    """out[k] = sum_j v_j W(p_k - r_j) / sum_j W(p_k - r_j) (nan where no particle is in reach)."""
-    inv_h = 1.0 / h
-    for k in range(px.shape[0]):
-        sw = 0.0
-        sv = 0.0
-        for j in range(x.shape[0]):
-            dx = px[k] - x[j]
-            dy = py[k] - y[j]
-            r2 = dx * dx + dy * dy
-            if r2 < support2:
-                w = kernel_w(kernel, (r2**0.5) * inv_h, sigma)
-                sw += w
-                sv += v[j] * w
-        out[k] = sv / sw if sw > 0.0 else np.nan
+@pair_term
+def _is_source(i, data):
+    return data[0][i] == SOURCE
+
+
+@pair_term
+def _is_neighbour(j, data):
+    return data[0][j] == NEIGHBOUR
+
+
+# data = (role, T, n, share, (kappa_fluid, kappa_wall, eta2))
+@pair_term
+def _flux_load(i, data):
+    return data[1][i], data[2][i]
+
+
+@pair_term
+def _flux_start(i, owned, kp, data):
+    return 0.0
+
+
+@pair_term
+def _flux_pair(acc, li, j, d, r2, kp, data):
+    kernel, h, sigma, support2, inv_h = kp
+    role, T, n, share, constants = data
+    kappa_f, kappa_w, eta2 = constants
+    T_w, n_w = li
+    F = kernel_f(kernel, (r2**0.5) * inv_h, sigma, h)
+    return acc + conduction_pair(F, r2, eta2, kappa_f, kappa_w, T[j], T_w, n[j], n_w)
+
+
+@pair_term
+def _flux_finish(i, acc, data):
+    data[3][i] = acc
+    return acc
+
+
+wall_heat_flow = pair_loop(
+    "gather",
+    "wall_heat_flow",
+    __file__,
+    ACTIVE=_is_source,
+    ACCEPTS=_is_neighbour,
+    LOAD=_flux_load,
+    START=_flux_start,
+    PAIR=_flux_pair,
+    FINISH=_flux_finish,
+)
+wall_heat_flow.__doc__ = """Heat per unit time flowing from the wall particles (source) into the fluid
+(neighbour), by the solver's conduction pair term (uncalibrated: multiply by the conduction scale);
+share[i] receives wall particle i's part."""
+
+
+# data = (role, v, sample row, out, count, neighbours)
+@pair_term
+def _sample_load(i, data):
+    return data[2][i]
+
+
+@pair_term
+def _sample_start(i, owned, kp, data):
+    return 0.0, 0.0, 0
+
+
+@pair_term
+def _sample_pair(acc, li, j, d, r2, kp, data):
+    kernel, h, sigma, support2, inv_h = kp
+    role, v, row, out, count, neighbours = data
+    w = kernel_w(kernel, (r2**0.5) * inv_h, sigma)
+    k = acc[2]
+    if k < neighbours.shape[1]:
+        neighbours[li, k] = j
+    return acc[0] + w, acc[1] + v[j] * w, k + 1
+
+
+@pair_term
+def _sample_finish(i, acc, data):
+    role, v, row, out, count, neighbours = data
+    sw, sv, k = acc
+    out[row[i]] = sv / sw if sw > 0.0 else np.nan
+    count[row[i]] = k
+    return 0.0
+
+
+sample_neighbours = pair_loop(
+    "gather",
+    "sample_neighbours",
+    __file__,
+    ACTIVE=_is_source,
+    ACCEPTS=_is_neighbour,
+    LOAD=_sample_load,
+    START=_sample_start,
+    PAIR=_sample_pair,
+    FINISH=_sample_finish,
+)
+sample_neighbours.__doc__ = """For each sample point (source): the Shepard average out = sum_j v_j W / sum_j W
+over the fluid (neighbour) in reach (nan where none is), how many are in reach (count) and, up to the
+width of `neighbours`, which."""
 
 
 # --------------------------------------------------------------------------- the cavity of a scene
@@ -114,6 +180,7 @@ class Cavity:
         self.kernel = KERNELS[p["kernel"]]
         self.sigma = normalisation(self.kernel, 2, self.h)
         self.support2 = (SUPPORT * self.h) ** 2
+        self.kernel_params = (self.kernel, self.h, self.sigma, self.support2)
         self.conduction_scale = 1.0 / lattice_laplacian_ratio(self.kernel, float(p["h_over_dx"]), ETA2_OVER_H2)
         flow = scene.get("flow") or {}
         self.rayleigh = flow.get("rayleigh")
@@ -137,35 +204,18 @@ class Cavity:
     def wall_flux(self, fields, side):
         """(Q into the fluid from wall `side`, wall particle y, their shares): heat per unit depth and time."""
         x, y, kind = fields["x"], fields["y"], fields["kind"]
-        reach = SUPPORT * self.h
-        if side == "left":
-            wall = (kind == WALL) & (x < 0.0)
-            near = (kind == FLUID) & (x < reach)
-        else:
-            wall = (kind == WALL) & (x > self.L)
-            near = (kind == FLUID) & (x > self.L - reach)
-        n = fields["rho"] / fields["m"]
-        T = fields["T"]
-        share = np.zeros(int(wall.sum()))
+        wall = (kind == WALL) & ((x < 0.0) if side == "left" else (x > self.L))
+        role = np.where(wall, SOURCE, np.where(kind == FLUID, NEIGHBOUR, APART))
+        order, nb = cell_list(x, y, SUPPORT * self.h)
+        role = role[order]
+        n = (fields["rho"] / fields["m"])[order]
+        share = np.zeros(len(x))
+        constants = (self.kappa, self.wall_kappa[side], ETA2_OVER_H2 * self.h * self.h)
         total = wall_heat_flow(
-            x[near],
-            y[near],
-            T[near],
-            n[near],
-            self.kappa,
-            x[wall],
-            y[wall],
-            T[wall],
-            n[wall],
-            self.wall_kappa[side],
-            self.kernel,
-            self.h,
-            self.sigma,
-            self.support2,
-            ETA2_OVER_H2 * self.h * self.h,
-            share,
+            0, len(x), nb, self.kernel_params, (x[order], y[order]), (role, fields["T"][order], n, share, constants)
         )
-        return self.conduction_scale * total, y[wall], self.conduction_scale * share
+        source = role == SOURCE
+        return self.conduction_scale * total, y[order][source], self.conduction_scale * share[source]
 
     def nusselt(self, fields) -> dict:
         scale = self.L / (self.kappa * self.dT * self.H)
@@ -188,21 +238,26 @@ class Cavity:
         px = np.full(SAMPLES, 0.5 * self.L) if along_y else s
         py = s if along_y else np.full(SAMPLES, 0.5 * self.H)
         x, y, v = fields["x"][fluid], fields["y"][fluid], fields[component][fluid]
-        out = np.empty(SAMPLES)
-        shepard_interpolate(px, py, x, y, v, self.kernel, self.h, self.sigma, self.support2, out)
-        reach = SUPPORT * self.h
-        band = np.abs((x if along_y else y) - (px[0] if along_y else py[0])) < reach
-        x, y, v = x[band], y[band], v[band]
+        # the fluid and the sample points in one cell list; a sample gathers over the fluid
+        order, nb = cell_list(np.concatenate([x, px]), np.concatenate([y, py]), SUPPORT * self.h)
+        role = np.where(order < len(x), NEIGHBOUR, SOURCE)
+        row = np.where(role == SOURCE, order - len(x), -1)
+        points = (np.concatenate([x, px])[order], np.concatenate([y, py])[order])
+        xs, ys, vs = points[0], points[1], np.concatenate([v, np.zeros(SAMPLES)])[order]
+        out, count = np.empty(SAMPLES), np.zeros(SAMPLES, np.int64)
+        counted = (role, vs, row, out, count, np.empty((SAMPLES, 0), np.int64))
+        sample_neighbours(0, len(order), nb, self.kernel_params, points, counted)
+        neighbours = np.empty((SAMPLES, max(int(count.max()), 1)), np.int64)  # then list them
+        sample_neighbours(0, len(order), nb, self.kernel_params, points, (role, vs, row, out, count, neighbours))
         for k in range(SAMPLES):
-            dx, dy = (x - px[k]) / self.h, (y - py[k]) / self.h
-            r2 = dx * dx + dy * dy
-            near = r2 < SUPPORT**2
-            if np.count_nonzero(near) < MLS_MIN:
+            if count[k] < MLS_MIN:
                 continue
-            dx, dy = dx[near], dy[near]
-            w = np.sqrt(np.array([kernel_w(self.kernel, q, self.sigma) for q in np.sqrt(r2[near])]))
+            near = neighbours[k, : count[k]]
+            dx, dy = (xs[near] - px[k]) / self.h, (ys[near] - py[k]) / self.h
+            r2 = dx * dx + dy * dy
+            w = np.sqrt(np.array([kernel_w(self.kernel, q, self.sigma) for q in np.sqrt(r2)]))
             basis = np.stack([np.ones_like(dx), dx, dy, dx * dx, dx * dy, dy * dy], axis=1) * w[:, None]
-            coef, _, rank, _ = np.linalg.lstsq(basis, v[near] * w, rcond=1e-10)
+            coef, _, rank, _ = np.linalg.lstsq(basis, vs[near] * w, rcond=1e-10)
             if rank == 6:
                 out[k] = coef[0]
         return s, out / (self.alpha / self.L)
