@@ -85,6 +85,11 @@ def zero():
 
 
 @pair_term
+def start_at_zero(i, owned, kp, data):
+    return 0.0
+
+
+@pair_term
 def total_of(total, value):
     return total + value
 
@@ -154,7 +159,18 @@ def gather(i0, i1, nb, kernel_params, pos, data):
 
 LOOPS = {
     "each_pair_once": (each_pair_once, dict(ACTIVE=always, LOAD=no_load)),
-    "gather": (gather, dict(ACTIVE=always, ACCEPTS=always, SKIP=nothing, LOAD=no_load, INITIAL=zero, REDUCE=total_of)),
+    "gather": (
+        gather,
+        dict(
+            ACTIVE=always,
+            ACCEPTS=always,
+            SKIP=nothing,
+            LOAD=no_load,
+            START=start_at_zero,
+            INITIAL=zero,
+            REDUCE=total_of,
+        ),
+    ),
 }
 _built = {}
 
@@ -165,8 +181,9 @@ def pair_loop(loop: str, name: str, module_file: str, dim: int = 2, **hooks):
     Hooks of each_pair_once: START(i, owned, kp, data) -> acc, PAIR(li, j, d, r2, kp, data) -> c,
     ADD_I(acc, c) -> acc, ADD_J(j, c, data), FINISH(i, acc, data); optional ACTIVE(i, data) -> bool,
     LOAD(i, data) -> li (per-particle values read once, not once per pair).
-    Hooks of gather: START, PAIR(acc, li, j, d, r2, kp, data) -> acc, FINISH(i, acc, data) -> value;
-    optional ACTIVE, ACCEPTS(j, data) -> bool, SKIP(i, data), LOAD, INITIAL() and REDUCE(total, value).
+    Hooks of gather: PAIR(acc, li, j, d, r2, kp, data) -> acc, FINISH(i, acc, data) -> value; optional
+    START (default: acc = 0.0), ACTIVE, ACCEPTS(j, data) -> bool, SKIP(i, data), LOAD, INITIAL() and
+    REDUCE(total, value).
     name: unique per combination (the cache entry); module_file: the file defining the hooks (__file__).
     Call the result as loop(i0, i1, nb, kp, pos, data), pos a tuple of coordinate arrays; the hooks get
     kp with 1/h appended: (kernel, h, sigma, support2, inv_h).
@@ -185,11 +202,6 @@ def pair_loop(loop: str, name: str, module_file: str, dim: int = 2, **hooks):
 
 # --------------------------------------------------------------------------- pairs counted (the bench's figure)
 @pair_term
-def _count_start(i, owned, kp, data):
-    return 0.0
-
-
-@pair_term
 def _count_pair(acc, li, j, d, r2, kp, data):
     return acc + 1.0
 
@@ -199,7 +211,7 @@ def _count_finish(i, acc, data):
     return acc
 
 
-_count = pair_loop("gather", "count_pairs", __file__, START=_count_start, PAIR=_count_pair, FINISH=_count_finish)
+_count = pair_loop("gather", "count_pairs", __file__, PAIR=_count_pair, FINISH=_count_finish)
 
 
 def count_pairs(nb, i0, i1, pos, kp) -> int:

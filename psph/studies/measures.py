@@ -69,11 +69,6 @@ def _flux_load(i, data):
 
 
 @pair_term
-def _flux_start(i, owned, kp, data):
-    return 0.0
-
-
-@pair_term
 def _flux_pair(acc, li, j, d, r2, kp, data):
     kernel, h, sigma, support2, inv_h = kp
     role, T, n, share, constants = data
@@ -96,7 +91,6 @@ wall_heat_flow = pair_loop(
     ACTIVE=_is_source,
     ACCEPTS=_is_neighbour,
     LOAD=_flux_load,
-    START=_flux_start,
     PAIR=_flux_pair,
     FINISH=_flux_finish,
 )
