@@ -32,14 +32,13 @@ def test_kernels_unpack_their_fields_in_the_declared_order():
     import inspect
     import textwrap
 
-    from psph.physics import boundaries, density, integrate, rates, stabilisers
+    from psph.physics import boundaries, conduction, density, integrate, momentum, rates, stabilisers
 
     kernels = {
         integrate.check_state: integrate.CHECKED,
         density.number_density: density.SUMMATION,
         density.number_density_rate: density.CONTINUITY,
         boundaries.wall_pressure: boundaries.WALL_CONDITION,
-        rates.interaction_rates: rates.RATES,
         stabilisers.shift_positions: stabilisers.SHIFTING,
     }
     for kernel, declared in kernels.items():
@@ -50,4 +49,17 @@ def test_kernels_unpack_their_fields_in_the_declared_order():
             if isinstance(node, ast.Assign) and isinstance(node.value, ast.Name) and node.value.id == "fields"
         ]
         assert unpacked == [declared.order], kernel.__name__
-    assert set(rates.MOMENTUM_HALO + rates.CONDUCTION_HALO) <= set(rates.RATES.order)
+    # a pair term's hooks unpack its arrays, data[0], whole and in the declared order
+    for term in rates.TERMS.values():
+        for hook in (term.prepare, term.complete, *term.hooks.values()):
+            tree = ast.parse(textwrap.dedent(inspect.getsource(hook.py_func)))
+            reads = [
+                node for node in ast.walk(tree) if isinstance(node, ast.Subscript) and ast.unparse(node) == "data[0]"
+            ]
+            unpacks = [
+                tuple(e.id for e in node.targets[0].elts)
+                for node in ast.walk(tree)
+                if isinstance(node, ast.Assign) and ast.unparse(node.value) == "data[0]"
+            ]
+            assert unpacks == [term.fields.order] * len(reads), (term.name, hook.__name__)
+    assert momentum.TERM.fields.halo and conduction.TERM.fields.halo

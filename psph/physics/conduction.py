@@ -9,12 +9,17 @@ eta^2 = 0.01 h^2 keeps the term finite for coincident particles. An adiabatic bo
 kappa = 0, so every pair with it passes no heat. A fixed-temperature boundary with kappa = inf
 is a perfect reservoir: the pair conductivity is the limit 4 kappa_i, which puts the held
 temperature at the material's edge rather than on the first wall row half a spacing further
-out (first-order error otherwise). The neighbour loop lives in psph.physics.rates.
+out (first-order error otherwise). This module supplies the conduction TERM of the rates pass
+(psph.physics.rates), which walks the pairs.
 """
 
 import math
 
 from numba import njit
+
+from psph.particles import FLUID
+from psph.physics.fields import Fields
+from psph.sph.pairs import PairTerm, pair_term
 
 ETA2_OVER_H2 = 0.01
 
@@ -30,3 +35,67 @@ def conduction_pair(F, r2, eta2, kappa_i, kappa_j, T_i, T_j, n_i, n_j):
     else:
         k_ij = 4.0 * (kappa_i * kappa_j) / k_sum
     return k_ij * (T_i - T_j) * (r2 * F) / ((r2 + eta2) * (n_i * n_j))
+
+
+# --------------------------------------------------------------------------- the term of the rates pass
+CONDUCTION = Fields(order=("kind", "m", "n", "T", "kappa", "dUdt"), writes=("dUdt",), halo=("T", "n"))
+
+
+# data = (arrays of CONDUCTION, (), (conduction_scale, eta2))
+@njit(cache=True)
+def _prepare(i0, i1, data):
+    kind, m, n, T, kappa, dUdt = data[0]
+    for i in range(i0, i1):
+        dUdt[i] = 0.0
+
+
+@njit(cache=True)
+def _complete(i0, i1, data):
+    """dU_i/dt = conduction_scale (sum of pair terms) / m_i on material particles; boundaries get 0."""
+    kind, m, n, T, kappa, dUdt = data[0]
+    conduction_scale = data[2][0]
+    for i in range(i0, i1):
+        dUdt[i] = conduction_scale * dUdt[i] / m[i] if kind[i] == FLUID else 0.0
+
+
+@pair_term
+def _load(i, data):
+    kind, m, n, T, kappa, dUdt = data[0]
+    return kappa[i], T[i], n[i]
+
+
+@pair_term
+def _pair(F, d, r2, li, j, data):
+    kind, m, n, T, kappa, dUdt = data[0]
+    kappa_i, T_i, n_i = li
+    return conduction_pair(F, r2, data[2][1], kappa_i, kappa[j], T_i, T[j], n_i, n[j])
+
+
+@pair_term
+def _zero():
+    return 0.0
+
+
+@pair_term
+def _add(acc, c):
+    return acc + c
+
+
+@pair_term
+def _subtract_j(j, c, data):
+    kind, m, n, T, kappa, dUdt = data[0]
+    dUdt[j] -= c
+
+
+@pair_term
+def _finish(i, acc, data):
+    kind, m, n, T, kappa, dUdt = data[0]
+    dUdt[i] += acc
+
+
+def _constants(state, physics) -> tuple:
+    """(conduction_scale, eta2): the lattice calibration of the Laplacian and eta^2 = 0.01 h^2."""
+    return (state.conduction_scale, ETA2_OVER_H2 * state.h * state.h)
+
+
+TERM = PairTerm.of_module("conduction", CONDUCTION, globals())

@@ -1,161 +1,152 @@
-"""The rates pass: one neighbour walk that applies the pair terms a scene calls for,
-momentum (psph.physics.momentum) and/or conduction (psph.physics.conduction).
+"""The rates pass: one neighbour walk that applies the pair terms a scene calls for, momentum
+(psph.physics.momentum) and/or conduction (psph.physics.conduction), each a PairTerm of its module.
 
-Fusing them means a scene with both effects computes each pair's distance and kernel
-gradient once; a scene with one effect runs the same loop with the other switched off.
-Each pair is visited once (psph.sph.pairs.each_pair_once): both pair terms are exactly
-antisymmetric in floating point (r_ji = -r_ij, v_ji = -v_ij, T_j - T_i = -(T_i - T_j); every
-other factor is a symmetric product or sum), so the term of j on i is added to i and
-subtracted from j. Only material (fluid) particles receive rates; boundaries get 0.
+The terms are composed into one generated loop per combination (psph.jit.specialise, as the pair
+loops are): a scene with both effects computes each pair's distance and kernel gradient once, and
+a scene with one effect runs a loop with only that term's code in it. Each pair is visited once
+(psph.sph.pairs.each_pair_once): every term is exactly antisymmetric in floating point (r_ji = -r_ij,
+v_ji = -v_ij, T_j - T_i = -(T_i - T_j); every other factor is a symmetric product or sum), so the term
+of j on i is added to i and subtracted from j. Only material (fluid) particles receive rates;
+boundaries get 0.
+
+Composition: the terms' hooks are chained, each link holding one term and the rest, so per-particle
+values, pair terms and sums are nested pairs (this term, the rest) that Numba keeps in registers.
 """
 
-from numba import njit
-
+from psph.jit import specialise
 from psph.particles import FLUID
-from psph.physics.fields import Fields
-from psph.physics.conduction import ETA2_OVER_H2, conduction_pair
-from psph.physics.momentum import momentum_pair
+from psph.physics import conduction, momentum
+from psph.physics.fields import Fields, combine
 from psph.sph.kernels import kernel_f
-from psph.sph.pairs import pair_loop, pair_term
+from psph.sph.pairs import PairTerm, pair_loop, pair_term
+
+TERMS = {t.name: t for t in (momentum.TERM, conduction.TERM)}  # in the order they are composed
+POSITIONS = Fields(order=("kind", "x", "y"))
 
 
-@njit(cache=True)
-def pair_inputs(count, kind, n, vx, vy, wall_vx, wall_vy, inv_n2, seen_vx, seen_vy):
-    """Per-particle factors of the pair terms, once per particle instead of once per pair:
-    1/n^2 and the velocity a neighbour sees (a boundary particle's no-slip velocity)."""
-    for i in range(count):
-        inv_n2[i] = 1.0 / (n[i] * n[i]) if n[i] != 0.0 else 0.0
-        if kind[i] == FLUID:
-            seen_vx[i] = vx[i]
-            seen_vy[i] = vy[i]
-        else:
-            seen_vx[i] = wall_vx[i]
-            seen_vy[i] = wall_vy[i]
+# --------------------------------------------------------------------------- the chain of terms
+def _load_link(i, data):
+    return TERM_LOAD(i, data[0]), NEXT_LOAD(i, data[1])  # noqa: F821 (globals of each specialised copy)
 
 
-# data = (terms, arrays): terms = (do_momentum, do_conduction, viscous_scale, eta2),
-# arrays = (kind, seen_vx, seen_vy, inv_n2, n, p, mu, T, kappa, ax, ay, dUdt)
+def _pair_link(F, d, r2, li, j, data):
+    return TERM_PAIR(F, d, r2, li[0], j, data[0]), NEXT_PAIR(F, d, r2, li[1], j, data[1])  # noqa: F821
+
+
+def _zero_link():
+    return TERM_ZERO(), NEXT_ZERO()  # noqa: F821
+
+
+def _add_link(acc, c):
+    return TERM_ADD(acc[0], c[0]), NEXT_ADD(acc[1], c[1])  # noqa: F821
+
+
+def _subtract_j_link(j, c, data):
+    TERM_SUBTRACT_J(j, c[0], data[0])  # noqa: F821
+    NEXT_SUBTRACT_J(j, c[1], data[1])  # noqa: F821
+
+
+def _finish_link(i, acc, data):
+    TERM_FINISH(i, acc[0], data[0])  # noqa: F821
+    NEXT_FINISH(i, acc[1], data[1])  # noqa: F821
+
+
+LINKS = {hook: globals()[f"_{hook.lower()}_link"] for hook in PairTerm.HOOKS}
+
+
+def chain(terms) -> dict:
+    """The hooks of the terms together: one term's own, or a link of the first and the rest's."""
+    first = terms[0]
+    if len(terms) == 1:
+        return first.hooks
+    rest = chain(terms[1:])
+    name = "_".join(t.name for t in terms)
+    return {
+        hook: specialise(
+            link,
+            f"{hook.lower()}__{name}",
+            first.module_file,
+            {"TERM_" + hook: first.hooks[hook], "NEXT_" + hook: rest[hook]},
+            _nrt=False,
+        )
+        for hook, link in LINKS.items()
+    }
+
+
+def nest(items):
+    """(a, (b, (c, ...))): the terms' data in the shape of the chain."""
+    return items[0] if len(items) == 1 else (items[0], nest(items[1:]))
+
+
+# --------------------------------------------------------------------------- the pass: hooks of each_pair_once
+# data = (kind, the terms' data nested as the chain)
 @pair_term
 def _material(i, data):
-    return data[1][0][i] == FLUID
+    return data[0][i] == FLUID
 
 
-@pair_term
 def _load(i, data):
-    kind, seen_vx, seen_vy, inv_n2, n, p, mu, T, kappa, ax, ay, dUdt = data[1]
-    return seen_vx[i], seen_vy[i], inv_n2[i], p[i] * inv_n2[i], mu[i], kappa[i], T[i], n[i]
+    return TERMS_LOAD(i, data[1])  # noqa: F821
 
 
-@pair_term
 def _start(i, owned, kp, data):
-    return 0.0, 0.0, 0.0
+    return TERMS_ZERO()  # noqa: F821
 
 
-@pair_term
 def _pair(li, j, d, r2, kp, data):
     kernel, h, sigma, support2, inv_h = kp
-    do_momentum, do_conduction, viscous_scale, eta2 = data[0]
-    kind, seen_vx, seen_vy, inv_n2, n, p, mu, T, kappa, ax, ay, dUdt = data[1]
-    vxi, vyi, inv_ni2, pi_term, mu_i, kappa_i, T_i, n_i = li
     F = kernel_f(kernel, (r2**0.5) * inv_h, sigma, h)
-    px = 0.0
-    py = 0.0
-    q = 0.0
-    if do_momentum:
-        px, py = momentum_pair(
-            F,
-            d[0],
-            d[1],
-            pi_term,
-            inv_ni2,
-            p[j],
-            inv_n2[j],
-            viscous_scale,
-            mu_i,
-            mu[j],
-            vxi - seen_vx[j],
-            vyi - seen_vy[j],
-        )
-    if do_conduction:
-        q = conduction_pair(F, r2, eta2, kappa_i, kappa[j], T_i, T[j], n_i, n[j])
-    return px, py, q
+    return TERMS_PAIR(F, d, r2, li, j, data[1])  # noqa: F821
 
 
-@pair_term
 def _add_i(acc, c):
-    return acc[0] + c[0], acc[1] + c[1], acc[2] + c[2]
+    return TERMS_ADD(acc, c)  # noqa: F821
 
 
-@pair_term
 def _add_j(j, c, data):
-    do_momentum, do_conduction, viscous_scale, eta2 = data[0]
-    kind, seen_vx, seen_vy, inv_n2, n, p, mu, T, kappa, ax, ay, dUdt = data[1]
-    if do_momentum:
-        ax[j] -= c[0]
-        ay[j] -= c[1]
-    if do_conduction:
-        dUdt[j] -= c[2]
+    TERMS_SUBTRACT_J(j, c, data[1])  # noqa: F821
 
 
-@pair_term
 def _finish(i, acc, data):
-    do_momentum, do_conduction, viscous_scale, eta2 = data[0]
-    kind, seen_vx, seen_vy, inv_n2, n, p, mu, T, kappa, ax, ay, dUdt = data[1]
-    if do_momentum:
-        ax[i] += acc[0]
-        ay[i] += acc[1]
-    if do_conduction:
-        dUdt[i] += acc[2]
+    TERMS_FINISH(i, acc, data[1])  # noqa: F821
 
 
-_pairs = pair_loop(
-    "each_pair_once",
-    "interaction_rates",
-    __file__,
-    ACTIVE=_material,
-    LOAD=_load,
-    START=_start,
-    PAIR=_pair,
-    ADD_I=_add_i,
-    ADD_J=_add_j,
-    FINISH=_finish,
-)
+PASS_HOOKS = dict(LOAD=_load, START=_start, PAIR=_pair, ADD_I=_add_i, ADD_J=_add_j, FINISH=_finish)
+_passes = {}
 
 
-RATES = Fields(
-    order=("kind", "x", "y", "vx", "vy", "wall_vx", "wall_vy", "m", "n", "p", "mu", "T", "kappa", "ax", "ay", "dUdt"),
-    writes=("ax", "ay", "dUdt"),
-)
-MOMENTUM_HALO = ("p", "n", "vx", "vy", "wall_vx", "wall_vy")  # what each term reads of its neighbours
-CONDUCTION_HALO = ("T", "n")
+def rates_pass(names: tuple):
+    """The jitted each-pair-once loop of the terms `names` (built once per combination)."""
+    if names not in _passes:
+        terms = [TERMS[n] for n in names]
+        hooks = {"TERMS_" + k: v for k, v in chain(terms).items()}
+        name = "_".join(names)
+        specialised = {
+            hook: specialise(template, f"rates_{hook.lower()}__{name}", __file__, hooks, _nrt=False)
+            for hook, template in PASS_HOOKS.items()
+        }
+        _passes[names] = pair_loop(
+            "each_pair_once", f"interaction_rates__{name}", __file__, ACTIVE=_material, **specialised
+        )
+    return _passes[names]
 
 
-@njit(cache=True)
-def interaction_rates(i0, i1, nb, kp, switches, fields, scratch):
-    """Acceleration (ax, ay) and/or dU/dt of owned material particles; boundaries get 0.
-    switches = (do_momentum, do_conduction, conduction_scale, gravity, viscous_scale): conduction_scale
-    and viscous_scale (0: inviscid) are the lattice calibrations of psph.sph.kernels.lattice_laplacian_ratio.
-    fields: the arrays of RATES. scratch = (inv_n2, seen_vx, seen_vy): one entry per local particle
-    (halos included)."""
-    do_momentum, do_conduction, conduction_scale, gravity, viscous_scale = switches
-    kind, x, y, vx, vy, wall_vx, wall_vy, m, n, p, mu, T, kappa, ax, ay, dUdt = fields
-    inv_n2, seen_vx, seen_vy = scratch
-    h = kp[1]
-    gx, gy = gravity
-    if do_momentum:
-        pair_inputs(kind.shape[0], kind, n, vx, vy, wall_vx, wall_vy, inv_n2, seen_vx, seen_vy)
-    for i in range(i0, i1):
-        if do_momentum:
-            ax[i] = 0.0
-            ay[i] = 0.0
-        if do_conduction:
-            dUdt[i] = 0.0
-    terms = (do_momentum, do_conduction, viscous_scale, ETA2_OVER_H2 * h * h)
-    _pairs(i0, i1, nb, kp, (x, y), (terms, (kind, seen_vx, seen_vy, inv_n2, n, p, mu, T, kappa, ax, ay, dUdt)))
-    for i in range(i0, i1):
-        material = kind[i] == FLUID
-        if do_momentum:
-            ax[i] = ax[i] / m[i] + gx if material else 0.0
-            ay[i] = ay[i] / m[i] + gy if material else 0.0
-        if do_conduction:
-            dUdt[i] = conduction_scale * dUdt[i] / m[i] if material else 0.0
+def fields_of(names) -> Fields:
+    """What the pass of these terms takes, writes and reads of the halo."""
+    return combine(POSITIONS, *(TERMS[n].fields for n in names))
+
+
+def interaction_rates(i0, i1, nb, kp, names: tuple, P, scratch, state, physics):
+    """The rates of the terms `names` (acceleration (ax, ay), dU/dt) on owned material particles;
+    boundaries get 0. scratch: work arrays, one entry per local particle (halos included), as many
+    as the terms need (PairTerm.scratch); state and physics give the terms' constants."""
+    data, k = [], 0
+    for name in names:
+        term = TERMS[name]
+        data.append((term.fields.arrays(P), tuple(scratch[k : k + term.scratch]), term.constants(state, physics)))
+        k += term.scratch
+    for name, d in zip(names, data):
+        TERMS[name].prepare(i0, i1, d)
+    rates_pass(names)(i0, i1, nb, kp, (P["x"], P["y"]), (P["kind"], nest(data)))
+    for name, d in zip(names, data):
+        TERMS[name].complete(i0, i1, d)

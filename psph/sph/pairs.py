@@ -24,9 +24,13 @@ displacement tuple d with r2 = |d|^2 (point/displacement below), and a neighbour
 component here and the 3D cell neighbourhood, not new loops.
 """
 
+from dataclasses import dataclass
+from typing import Callable
+
 from numba import njit
 
 from psph.jit import specialise
+from psph.physics.fields import Fields
 from psph.sph.neighbours import neighbour_segment, upper_segments
 
 SUPPORT2 = 3  # index of support^2 in the kernel parameters kp = (kernel, h, sigma, support2)
@@ -217,3 +221,39 @@ _count = pair_loop("gather", "count_pairs", __file__, PAIR=_count_pair, FINISH=_
 def count_pairs(nb, i0, i1, pos, kp) -> int:
     """Pairs (i, j != i) within the kernel support, i in [i0, i1): the pair interactions a pass evaluates."""
     return int(_count(i0, i1, nb, kp, pos, ()))
+
+
+# --------------------------------------------------------------------------- pair terms of a composed pass
+@dataclass(frozen=True)
+class PairTerm:
+    """One antisymmetric pair term of a composed each-pair-once pass (psph.physics.rates): its
+    particle arrays, what it writes and reads of the halo (`fields`), and its hooks:
+
+      LOAD(i, data) -> li             per-particle values of i, read once
+      PAIR(F, d, r2, li, j, data) -> c   the term of j on i (F = (1/r) dW/dr of the pair)
+      ZERO() -> acc, ADD(acc, c) -> acc  the sum over i's pairs
+      SUBTRACT_J(j, c, data)          -c to j (the term is antisymmetric)
+      FINISH(i, acc, data)            the sum to i
+    with data = (fields.arrays(P), scratch arrays, constants(state, physics)); prepare(i0, i1, data)
+    and complete(i0, i1, data) (njit) run before and after the pass (zero the owned rates, per-particle
+    inputs; divide by the mass, add body forces or calibrations).
+    """
+
+    name: str
+    fields: Fields
+    hooks: dict
+    prepare: Callable
+    complete: Callable
+    constants: Callable  # (state, physics) -> tuple of numbers
+    scratch: int = 0  # per-particle work arrays it needs (halo included)
+    module_file: str = ""
+
+    HOOKS = ("LOAD", "PAIR", "ZERO", "ADD", "SUBTRACT_J", "FINISH")
+
+    @classmethod
+    def of_module(cls, name: str, fields: Fields, namespace: dict, scratch: int = 0):
+        """The term a module defines by its functions _load, _pair, _zero, _add, _subtract_j, _finish,
+        _prepare, _complete and _constants (pass its globals())."""
+        hooks = {hook: namespace["_" + hook.lower()] for hook in cls.HOOKS}
+        parts = (namespace["_prepare"], namespace["_complete"], namespace["_constants"])
+        return cls(name, fields, hooks, *parts, scratch=scratch, module_file=namespace["__file__"])
