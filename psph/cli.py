@@ -54,16 +54,12 @@ def _positive_number(text):
     return value
 
 
-def _add_scene_args(p, default=None):
+def _add_scene_args(p, default=None, what="built-in scene name (see `list`) or path to a scene .toml file"):
+    """The scene argument (optional when it has a default) and --set."""
     if default:
-        p.add_argument(
-            "scene",
-            nargs="?",
-            default=default,
-            help=f"built-in scene name (see `list`) or path to a scene .toml file (default: {default})",
-        )
+        p.add_argument("scene", nargs="?", default=default, help=f"{what} (default: {default})")
     else:
-        p.add_argument("scene", help="built-in scene name (see `list`) or path to a scene .toml file")
+        p.add_argument("scene", help=what)
     p.add_argument(
         "--set",
         dest="overrides",
@@ -220,11 +216,7 @@ def parser(prog="psph"):
         "every law that uses KEY.",
     )
     _add_scene_args(p)
-    p.add_argument(
-        "--laws",
-        default="morris,tait,energy",
-        help="comma-separated laws of psph/physics/eos/ (default morris,tait,energy)",
-    )
+    p.add_argument("--laws", default="morris,tait,energy", help="comma-separated EOS laws (default morris,tait,energy)")
     p.add_argument("--out", help="output directory (default out/compare-eos-<scene>)")
     _add_side_by_side_args(p, "simulated end time in s (overrides time.end)")
     p = sub.add_parser(
@@ -234,20 +226,7 @@ def parser(prog="psph"):
         "value and against a small-constant reference; report stability and error per constant "
         "(table, OUT/dtconst.csv, OUT/dtconst.png), as the paper did to find 0.5.",
     )
-    p.add_argument(
-        "scene",
-        nargs="?",
-        default="solid-conduction",
-        help="scene with physics.motion = false (default solid-conduction)",
-    )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scene value (repeatable)",
-    )
+    _add_scene_args(p, "solid-conduction", "scene with physics.motion = false")
     p.add_argument(
         "--constants",
         default="0.1,0.2,0.25,0.3,0.35,0.4,0.5,0.75,1.0",

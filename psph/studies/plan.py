@@ -537,22 +537,9 @@ def run_plan(args, comm):
             add_scalar_measures(rows, runs_dir, measure)
         rows = comm.bcast(rows if comm.rank == 0 else None)
 
-    result = plan_from_rows(
-        args,
-        comm,
-        base,
-        keys,
-        rows,
-        measure,
-        target_value,
-        percent,
-        budget,
-        efficiency,
-        end_time,
-        ladder_ranks,
-        runs_dir,
-        load,
-    )
+    ladder = Ladder(rows, keys, end_time, ladder_ranks, runs_dir, load)
+    goal = Goal(measure, target_value, percent, budget, efficiency)
+    result = plan_from_rows(args, comm, base, ladder, goal)
     chosen = result.get("plan")
     if args.verify and chosen is not None:
         result["verify"] = verify(args, comm, keys, overrides, end_time, out, chosen, measure, result, say)
@@ -567,24 +554,49 @@ def run_plan(args, comm):
     return 0
 
 
-def plan_from_rows(
-    args,
-    comm,
-    base,
-    keys,
-    rows,
-    measure,
-    target_value,
-    percent,
-    budget,
-    efficiency,
-    end_time,
-    ladder_ranks,
-    runs_dir,
-    load,
-):
+@dataclass
+class Ladder:
+    """The runs a plan is fitted to: their rows (as in study.csv), the scene keys of the dt safety, the
+    end time, the ranks they were timed on, the directory of their runs and the machine load then."""
+
+    rows: list
+    keys: dict
+    end_time: float
+    ranks: int
+    runs_dir: str
+    load: tuple
+
+
+@dataclass(frozen=True)
+class Goal:
+    """What the plan is for: the measure, its target (a value, or a percentage of the measure's
+    scale), the wall-time budget in s and the parallel efficiency assumed on other rank counts."""
+
+    measure: Measure
+    target_value: float
+    percent: bool
+    budget: float
+    efficiency: float
+
+
+def plan_from_rows(args, comm, base, ladder: Ladder, goal: Goal):
     """The error model of each (kernel, dt-safety) group, its planned setting and bill, and the cheapest
     within the budget (reported on rank 0); every rank computes the same from the same rows."""
+    rows, keys, end_time, ladder_ranks, runs_dir, load = (
+        ladder.rows,
+        ladder.keys,
+        ladder.end_time,
+        ladder.ranks,
+        ladder.runs_dir,
+        ladder.load,
+    )
+    measure, target_value, percent, budget, efficiency = (
+        goal.measure,
+        goal.target_value,
+        goal.percent,
+        goal.budget,
+        goal.efficiency,
+    )
     ranks = comm.size
     ok = [r for r in rows if r["status"] == "ok" and math.isfinite(r.get(measure.column, math.nan))]
     if not ok:
