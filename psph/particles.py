@@ -30,11 +30,12 @@ FLOAT_FIELDS = (
     "rho0",
     "wall_vx",
     "wall_vy",
+    "q_volume",
 )
 INT_FIELDS = {"id": np.int64, "kind": np.int32}
 ALL_FIELDS = tuple(INT_FIELDS) + FLOAT_FIELDS
 # Fields that describe a particle between steps; the rest are recomputed every step.
-PERSISTENT = ("id", "kind", "x", "y", "vx", "vy", "m", "T", "U", "cp", "kappa", "mu", "rho0")
+PERSISTENT = ("id", "kind", "x", "y", "vx", "vy", "m", "T", "U", "cp", "kappa", "mu", "rho0", "q_volume")
 DERIVED = tuple(f for f in ALL_FIELDS if f not in PERSISTENT)
 # What a snapshot holds (the output contract).
 SNAPSHOT_FIELDS = ("id", "kind", "x", "y", "vx", "vy", "rho", "p", "T", "U", "m")

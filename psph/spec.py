@@ -9,7 +9,7 @@ ABSOLUTE_ZERO_C = -273.15
 
 
 def field(type_, doc, default=REQUIRED, units="", **rules):
-    """One key. type_: number|int|bool|str|vec2. rules: gt ge le choices nonzero
+    """One key. type_: number|int|bool|str|vec2|schedule. rules: gt ge le choices nonzero
     nonempty optional (absent -> None) default_from ("key" sibling or "table.key")
     with optional scale."""
     spec = {"type": type_, "doc": doc, "units": units, **rules}
@@ -20,16 +20,28 @@ def field(type_, doc, default=REQUIRED, units="", **rules):
     return spec
 
 
-def table(fields, doc, select=None, variants=None, type_="table"):
+def table(fields, doc, select=None, variants=None, type_="table", also=()):
     """A table (or, with type_="tables", an array of tables). With `select`, the
     value of that key picks a variant: {choice: {key: REQUIRED | default}}; keys
-    of the other variants are rejected."""
+    of the other variants are rejected. `also`: more (select, variants) pairs that pick
+    independently (a body's shape and its boundary type)."""
     spec = {"type": type_, "doc": doc, "fields": fields}
     if select:
-        fields[select]["choices"] = tuple(variants)
         spec.update(select=select, variants=variants)
+    for key, choices in ((select, variants),) + tuple(also) if select else ():
+        fields[key]["choices"] = tuple(choices)
+    if also:
+        spec["also"] = tuple(also)
     return spec
 
 
-def temperature(doc, default=REQUIRED, **rules):
-    return field("number", doc, default, "degC", ge=ABSOLUTE_ZERO_C, **rules)
+def selectors(spec) -> tuple:
+    """The (select key, variants) pairs of a table spec, the primary one first."""
+    if "select" not in spec:
+        return ()
+    return ((spec["select"], spec["variants"]),) + tuple(spec.get("also", ()))
+
+
+def temperature(doc, default=REQUIRED, type_="number", **rules):
+    """A temperature in degC (type_ "schedule": a number, a table [[t, T], ...] or a sinusoid)."""
+    return field(type_, doc, default, "degC", ge=ABSOLUTE_ZERO_C, **rules)

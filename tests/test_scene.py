@@ -267,13 +267,16 @@ def test_regions_validated_structure():
         "mu": None,
         "cp": None,
         "kappa": 5.0,
+        "q_volume": None,
     }
     assert out[1]["phase"] == 0.0 and out[1]["side"] == "below" and "radius" not in out[1]
 
 
 def test_bodies():
     out = validate(scene(bodies=[{"center": [0.5, 0.5], "radius": 0.1, "T": 80}]))["bodies"]
-    assert out == [{"shape": "circle", "center": [0.5, 0.5], "radius": 0.1, "T": 80.0, "kappa": None}]
+    assert out == [
+        {"shape": "circle", "center": [0.5, 0.5], "radius": 0.1, "type": "fixed", "T": 80.0, "kappa": None}
+    ]
     e = error(scene(bodies=[{"center": [0.5, 0.5], "radius": 0.1, "T": 80}, {"center": [0, 0], "T": 1}]))
     assert e.path == "bodies[1].radius" and "required for shape 'circle'" in e.message
     e = error(scene(bodies=[{"center": [0.5, 0.5], "radius": 0.1}]))

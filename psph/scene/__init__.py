@@ -157,8 +157,8 @@ def check_depth(value, where: str) -> None:
         stack.extend((c, depth + 1) for c in children if isinstance(c, (dict, list)))
 
 
-def _selector_table(steps: list):
-    """The schema table whose variant selector is the key at `steps` (e.g. eos.law), else None."""
+def _selected_variants(steps: list):
+    """The variants the key at `steps` selects (e.g. eos.law: the laws' keys), else None."""
     spec = SCHEMA
     for step in steps[:-1]:
         if isinstance(step, int):
@@ -166,7 +166,9 @@ def _selector_table(steps: list):
         spec = spec.get("fields", {}).get(step)
         if spec is None or spec["type"] not in ("table", "tables"):
             return None
-    return spec if spec.get("select") == steps[-1] else None
+    from psph.spec import selectors
+
+    return next((variants for select, variants in selectors(spec) if select == steps[-1]), None)
 
 
 def _node(root, steps):
@@ -183,15 +185,14 @@ def switch_variants(raw: dict, scene: dict, items, notes=None) -> dict:
     explicit = {item.partition("=")[0].strip() for item in items}
     for key in explicit:
         steps = _key_steps(key, key)
-        spec = _selector_table(steps)
-        if spec is None:
+        variants = _selected_variants(steps)
+        if variants is None:
             continue
         try:
             old, node = _node(raw, steps[:-1]).get(steps[-1]), _node(scene, steps[:-1])
         except (KeyError, IndexError, TypeError, AttributeError):
             continue
         new = node.get(steps[-1])
-        variants = spec["variants"]
         if old == new or old not in variants or new not in variants:
             continue
         prefix = key.rpartition(".")[0]

@@ -19,11 +19,28 @@ from dataclasses import dataclass
 import numpy as np
 
 from psph.particles import ALL_FIELDS, BODY, FLUID, SLIP_X, SLIP_Y, SYMMETRY_WALLS, WALL, Particles, dtype_of
+from psph.physics import boundary_types
+from psph.physics.boundary_types import fixed
 from psph.sph.kernels import KERNELS, SUPPORT, lattice_number_density
 
 # What the layout keeps of each selected particle; the rest of a particle follows from these.
-INITIAL_FIELDS = ("id", "kind", "x", "y", "T", "rho0", "mu", "cp", "kappa")
+INITIAL_FIELDS = ("id", "kind", "x", "y", "T", "rho0", "mu", "cp", "kappa", "q_volume")
 PROPERTIES = ("rho0", "mu", "cp", "kappa")
+PLANE, CIRCLE = 0, 1  # surface geometry of a boundary: (PLANE, nx, ny, px, py), (CIRCLE, cx, cy, R, 0)
+
+
+@dataclass
+class Boundary:
+    """One wall side or body: its particles (ids id0..id1-1), thermal condition and surface.
+    normal/geometry: the surface seen from the material, the normal pointing into the material."""
+
+    name: str  # "left", ..., "bodies[0]"
+    id0: int
+    id1: int
+    thermal: int  # psph.physics.boundary_types code
+    parameters: tuple  # (q, h, T_inf)
+    surface: tuple  # (PLANE, nx, ny, px, py) or (CIRCLE, cx, cy, R, 0)
+    schedule: object = None  # a held boundary's T (number, table or sinusoid)
 
 
 @dataclass
@@ -68,6 +85,8 @@ class Layout(Geometry):
     mu_max: float = 0.0
     fluid_nu_max: float = 0.0  # largest mu / rho0 over the fluid
     fluid_rho0: tuple = ()  # the distinct rest densities of the fluid
+    boundaries: tuple = ()  # Boundary of each wall side and body with particles, in id order
+    heat_sources: bool = False  # some material generates heat (initial.regions[].q_volume)
 
     @property
     def n_total(self) -> int:
@@ -101,7 +120,7 @@ class Layout(Geometry):
 
 
 # wall types that put no particles on their side
-NO_WALL_PARTICLES = ("open", "periodic")
+NO_WALL_PARTICLES = tuple(name for name, t in boundary_types.REGISTRY.items() if not t.PARTICLES)
 
 
 def periodic_x(scene) -> bool:
@@ -161,6 +180,36 @@ class _Group:
     x: np.ndarray
     y: np.ndarray
     fields: object  # (x, y) -> (T, {property: values})
+    boundary: Boundary | None = None  # of a wall side or body (ids filled in by build_layout)
+
+
+def _mirror_across(surface, x, y):
+    """Points mirrored across a boundary's surface into the material."""
+    shape, a, b, c, d = surface
+    if shape == PLANE:
+        depth = (x - c) * a + (y - d) * b  # negative behind the surface
+        return x - 2.0 * depth * a, y - 2.0 * depth * b
+    r = np.maximum(np.hypot(x - a, y - b), 1e-300)
+    return a + (x - a) * (2.0 * c - r) / r, b + (y - b) * (2.0 * c - r) / r
+
+
+def _boundary_group(kind, x, y, spec, name, surface, mat, T0, material):
+    """A wall side's or body's particles with the initial fields and thermal condition of its type."""
+    btype = boundary_types.of(spec)
+    kappa = btype.kappa(spec)
+    T = btype.initial_T(spec, T0)
+    if kappa is not None:
+        fields = _uniform(mat, T, kappa)
+    else:  # the conductivity of the material the surface faces (conjugate parts included)
+
+        def fields(x, y):
+            T_, props = _uniform(mat, T, 0.0)(x, y)
+            props["kappa"] = material(*_mirror_across(surface, x, y))[1]["kappa"]
+            return T_, props
+
+    schedule = spec.get("T") if btype.THERMAL == boundary_types.HELD else None
+    boundary = Boundary(name, 0, 0, btype.THERMAL, btype.thermal(spec), surface, schedule)
+    return _Group(kind, x, y, fields, boundary)
 
 
 def _groups(scene, geo) -> list:
@@ -181,6 +230,7 @@ def _groups(scene, geo) -> list:
     def material(x, y):
         # per-particle properties from regions (later regions win)
         props = {k: np.full(x.shape, float(mat[k])) for k in PROPERTIES}
+        props["q_volume"] = np.zeros(x.shape)
         T = np.full(x.shape, T0)
         for region in scene["initial"].get("regions", []):
             mask = region_mask(region, x, y)
@@ -193,15 +243,17 @@ def _groups(scene, geo) -> list:
     groups = [_Group(FLUID, xs[keep], ys[keep], material)]
 
     walls = scene["walls"]
-    sides = {  # lattice index ranges (i0, i1, j0, j1) of each wall's layers
-        "left": (-layers, 0, -layers, ny + layers),
-        "right": (nx, nx + layers, -layers, ny + layers),
-        "bottom": (0, nx, -layers, 0),
-        "top": (0, nx, ny, ny + layers),
+    Lx, Ly = nx * dx, ny * dx
+    sides = {  # lattice index ranges (i0, i1, j0, j1) of each wall's layers, and its surface
+        "left": ((-layers, 0, -layers, ny + layers), (PLANE, 1.0, 0.0, 0.0, 0.0)),
+        "right": ((nx, nx + layers, -layers, ny + layers), (PLANE, -1.0, 0.0, Lx, 0.0)),
+        "bottom": ((0, nx, -layers, 0), (PLANE, 0.0, 1.0, 0.0, 0.0)),
+        "top": ((0, nx, ny, ny + layers), (PLANE, 0.0, -1.0, 0.0, Ly)),
     }
-    for side, (i0, i1, j0, j1) in sides.items():
+    for side, ((i0, i1, j0, j1), surface) in sides.items():
         spec = walls[side]
-        if spec["type"] in NO_WALL_PARTICLES:
+        btype = boundary_types.of(spec)
+        if not btype.PARTICLES:
             continue
         wx, wy = _lattice(i0, i1, j0, j1, dx)
         if side in ("left", "right"):
@@ -212,13 +264,24 @@ def _groups(scene, geo) -> list:
             if walls["top"]["type"] == "open":
                 ok &= wy < ny * dx
             wx, wy = wx[ok], wy[ok]
-        fixed = spec["type"] == "fixed"
-        kappa = _boundary_kappa(spec.get("kappa")) if fixed else 0.0
-        kind = WALL if spec["type"] != "symmetry" else SLIP_X if side in ("left", "right") else SLIP_Y
-        groups.append(_Group(kind, wx, wy, _uniform(mat, spec["T"] if fixed else T0, kappa)))
-    for bx, by, body in bodies:
-        groups.append(_Group(BODY, bx, by, _uniform(mat, float(body["T"]), _boundary_kappa(body.get("kappa")))))
+        kind = WALL if not btype.SLIP else SLIP_X if side in ("left", "right") else SLIP_Y
+        groups.append(_boundary_group(kind, wx, wy, spec, side, surface, mat, T0, material))
+    for k, (bx, by, body) in enumerate(bodies):
+        surface = (CIRCLE, float(body["center"][0]), float(body["center"][1]), float(body["radius"]), 0.0)
+        groups.append(_boundary_group(BODY, bx, by, body, f"bodies[{k}]", surface, mat, T0, material))
     return groups
+
+
+def _held_range(groups) -> tuple:
+    """(lowest, highest) temperature a boundary ever holds or its surroundings have."""
+    values = []
+    for g in groups:
+        b = g.boundary
+        if b is not None and len(g.x) and b.schedule is not None:
+            values += fixed.held_range(b.schedule)
+        if b is not None and len(g.x) and b.thermal == boundary_types.CONVECTIVE:
+            values.append(b.parameters[2])
+    return (min(values), max(values)) if values else (math.inf, -math.inf)
 
 
 def build_layout(scene, select=None) -> Layout:
@@ -228,6 +291,12 @@ def build_layout(scene, select=None) -> Layout:
     groups = _groups(scene, geo)
     counts = {k: 0 for k in (FLUID, WALL, BODY)}
     T_lo, T_hi, kappa_fluid, mu_max, nu_fluid, rho0_fluid = math.inf, -math.inf, 0.0, 0.0, 0.0, set()
+    boundaries, start, sources = [], 0, False
+    for g in groups:  # the boundaries' id ranges
+        if g.boundary is not None and len(g.x):
+            g.boundary.id0, g.boundary.id1 = start, start + len(g.x)
+            boundaries.append(g.boundary)
+        start += len(g.x)
     for g in groups:  # the scene-wide facts, one group at a time
         if len(g.x) == 0:
             continue
@@ -239,7 +308,10 @@ def build_layout(scene, select=None) -> Layout:
             kappa_fluid = float(props["kappa"].max())
             nu_fluid = float((props["mu"] / props["rho0"]).max())
             rho0_fluid.update(float(r) for r in np.unique(props["rho0"]))
+            sources = bool(np.any(props["q_volume"] != 0.0))
         del T, props
+    held_lo, held_hi = _held_range(groups)
+    T_lo, T_hi = min(T_lo, held_lo), max(T_hi, held_hi)
     total = sum(counts.values())
     if select is None:
         rows = np.arange(total)
@@ -276,12 +348,9 @@ def build_layout(scene, select=None) -> Layout:
         mu_max,
         nu_fluid,
         tuple(sorted(rho0_fluid)),
+        tuple(boundaries),
+        sources,
     )
-
-
-def _boundary_kappa(kappa):
-    """A fixed-temperature boundary without a conductivity is a perfect reservoir (kappa = inf)."""
-    return float(kappa) if kappa is not None else math.inf
 
 
 def _uniform(mat, T, kappa):
@@ -289,6 +358,7 @@ def _uniform(mat, T, kappa):
 
     def fields(x, y):
         props = {k: np.full(x.shape, float(mat[k])) for k in ("rho0", "mu", "cp")}
+        props["q_volume"] = np.zeros(x.shape)
         props["kappa"] = np.full(x.shape, kappa)
         return np.full(x.shape, float(T)), props
 

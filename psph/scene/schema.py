@@ -26,8 +26,8 @@ import math
 import operator
 
 from ..errors import SceneError
-from ..physics import eos
-from ..spec import ABSOLUTE_ZERO_C, REQUIRED, field, table, temperature  # noqa: F401 (re-exported)
+from ..physics import boundary_types, eos
+from ..spec import ABSOLUTE_ZERO_C, REQUIRED, field, selectors, table, temperature  # noqa: F401 (re-exported)
 from .tomlio import value_text
 
 MATERIAL = {
@@ -64,6 +64,12 @@ REGION = table(
         "side": field("str", "which side of the sinusoid is the region", choices=("below", "above")),
         "T": temperature("initial temperature inside the region"),
         **REGION_OVERRIDES,
+        "q_volume": field(
+            "number",
+            "heat generated inside the region (default: inherit; 0 outside every region)",
+            units="W/m^3",
+            optional=True,
+        ),
     },
     "initial-condition region, applied in order (later wins)",
     select="shape",
@@ -76,33 +82,13 @@ REGION = table(
     type_="tables",
 )
 
-# No kappa on a fixed-temperature boundary means a perfect reservoir: it holds its T at the
-# material's edge (pair conductivity 4 kappa_i), not half a particle spacing inside the wall.
-WALL_KAPPA = field(
-    "number",
-    "wall thermal conductivity (absent: perfect reservoir, T held at the material edge)",
-    units="W/(m degC)",
-    ge=0.0,
-    optional=True,
-)
-
-
 def wall_side(name):
+    """One side's table, built from the boundary types (psph.physics.boundary_types)."""
     return table(
-        {
-            "type": field(
-                "str",
-                "boundary type ('open' = no wall particles; 'periodic', left and right together: "
-                "x wraps around with period domain.size[0]; 'symmetry': a free-slip adiabatic wall, "
-                "no penetration without no-slip, a mirror plane of the flow)",
-                "adiabatic",
-            ),
-            "T": temperature("fixed wall temperature"),
-            "kappa": WALL_KAPPA,
-        },
+        {"type": field("str", boundary_types.type_doc("wall"), "adiabatic"), **boundary_types.schema_fields("wall")},
         f"{name} wall",
         select="type",
-        variants={"adiabatic": {}, "fixed": {"T": REQUIRED}, "open": {}, "periodic": {}, "symmetry": {}},
+        variants=boundary_types.schema_variants("wall"),
     )
 
 
@@ -173,19 +159,14 @@ SCHEMA = table(
                 "shape": field("str", "body shape", "circle"),
                 "center": field("vec2", "circle centre " + POINT, units="m"),
                 "radius": field("number", "circle radius", units="m", gt=0.0),
-                "T": temperature("fixed body temperature"),
-                "kappa": field(
-                    "number",
-                    "body thermal conductivity (absent: perfect reservoir)",
-                    units="W/(m degC)",
-                    ge=0.0,
-                    optional=True,
-                ),
+                "type": field("str", boundary_types.type_doc("body"), "fixed"),
+                **boundary_types.schema_fields("body"),
             },
-            "fixed-temperature solid bodies",
+            "solid bodies (boundary particles)",
             select="shape",
             variants={"circle": {"center": REQUIRED, "radius": REQUIRED}},
             type_="tables",
+            also=(("type", boundary_types.schema_variants("body")),),
         ),
         "eos": table(eos.schema_fields(), "equation of state", select="law", variants=eos.schema_variants()),
         "physics": table(
@@ -368,6 +349,44 @@ def _as_vec2(v, path):
     return [_finite(c, path) for c in v]
 
 
+SINUSOID_KEYS = ("mean", "amplitude", "period", "phase")
+
+
+def _as_schedule(v, path):
+    """A held temperature: a number, a table [[t, T], ...] with increasing t, or a sinusoid."""
+    if _is_number(v):
+        return _finite(v, path)
+    if isinstance(v, dict):
+        unknown = [k for k in v if k not in SINUSOID_KEYS]
+        if unknown:
+            raise SceneError(f"{path}.{unknown[0]}", "unknown key; a sinusoid has " + ", ".join(SINUSOID_KEYS))
+        out = {}
+        for k in SINUSOID_KEYS:
+            if v.get(k, 0.0 if k == "phase" else None) is None:
+                raise SceneError(f"{path}.{k}", f"required key is missing (the sinusoid's {k})")
+            if not _is_number(v.get(k, 0.0)):
+                raise SceneError(f"{path}.{k}", f"expected a number, got {_describe(v[k])}")
+            out[k] = _finite(v.get(k, 0.0), f"{path}.{k}")
+        if out["period"] <= 0 or out["amplitude"] < 0:
+            raise SceneError(path, "the sinusoid needs period > 0 and amplitude >= 0")
+        return out
+    if isinstance(v, list) and v and all(isinstance(p, list) and len(p) == 2 and all(map(_is_number, p)) for p in v):
+        table = [[_finite(t, path), _finite(T, path)] for t, T in v]
+        if any(b[0] <= a[0] for a, b in zip(table, table[1:])):
+            raise SceneError(path, "the times of a [[t, T], ...] table must increase")
+        return table
+    return None
+
+
+def _schedule_values(out):
+    """The temperatures and times a schedule holds (for the range and magnitude checks)."""
+    if isinstance(out, dict):
+        return [out["mean"] - out["amplitude"], out["mean"] + out["amplitude"]], list(out.values())
+    if isinstance(out, list):
+        return [T for _, T in out], [c for p in out for c in p]
+    return [out], [out]
+
+
 # type -> (converter returning None when the type is wrong, what was expected)
 _TYPES = {
     "number": (lambda v, p: _finite(v, p) if _is_number(v) else None, "a number"),
@@ -375,6 +394,7 @@ _TYPES = {
     "bool": (lambda v, p: v if isinstance(v, bool) else None, "true or false"),
     "str": (lambda v, p: v if isinstance(v, str) else None, "a string"),
     "vec2": (_as_vec2, "an array of 2 numbers [x, y]"),
+    "schedule": (_as_schedule, "a number, a table [[t, T], ...] or { mean, amplitude, period, phase }"),
 }
 # Every number of a scene is 0 or within this magnitude: products and powers of a few of them
 # (c0^2 rho0, Ra nu alpha / L^3, n0 / dx^2) then stay far inside the float range.
@@ -403,9 +423,11 @@ def _check_scalar(spec, value, path):
         raise SceneError(path, "must not be empty")
     if spec.get("nonzero") and not any(out):
         raise SceneError(path, f"must be nonzero (got {out!r})")
-    components = out if spec["type"] == "vec2" else [out]
-    if spec["type"] in ("number", "vec2"):
-        for c in components:
+    components, numbers = (out, out) if spec["type"] == "vec2" else ([out], [out])
+    if spec["type"] == "schedule":
+        components, numbers = _schedule_values(out)
+    if spec["type"] in ("number", "vec2", "schedule"):
+        for c in numbers:
             if c != 0 and not MAGNITUDE[0] <= abs(c) <= MAGNITUDE[1]:
                 raise SceneError(
                     path,
@@ -472,15 +494,14 @@ def _table(spec, raw, path, root=None):
             raise _unknown_key(path, key, fields)
     out = {}
     root = out if root is None else root
-    inactive, chosen, choice = set(), {}, None
-    if "select" in spec:
-        select = spec["select"]
+    inactive, chosen = set(), {}  # chosen: key -> (selector, its choice, REQUIRED | default)
+    for select, variants in selectors(spec):
         choice = _value(fields[select], raw.get(select), _join(path, select), root, out)
-        variants = spec["variants"]
-        chosen = variants[choice]
-        inactive = set().union(*variants.values()) - set(chosen)
+        chosen.update({key: (select, choice, value) for key, value in variants[choice].items()})
+        others = set().union(*variants.values()) - set(variants[choice])
+        inactive |= others
         for key in fields:
-            if key in inactive and raw.get(key) is not None:
+            if key in others and raw.get(key) is not None:
                 users = [c for c, keys in variants.items() if key in keys]
                 names = ", ".join(repr(c) for c in users)
                 raise SceneError(
@@ -494,11 +515,12 @@ def _table(spec, raw, path, root=None):
         if key in inactive:
             continue
         if key in chosen:
+            select, choice, value = chosen[key]
             fspec = {k: v for k, v in fspec.items() if k not in ("required", "default")}
-            if chosen[key] is REQUIRED:
-                fspec["required_for"] = f"{spec['select']} {choice!r}"
+            if value is REQUIRED:
+                fspec["required_for"] = f"{select} {choice!r}"
             else:
-                fspec["default"] = chosen[key]
+                fspec["default"] = value
         out[key] = _value(fspec, raw.get(key), _join(path, key), root, out)
     return out
 
@@ -719,8 +741,8 @@ def reference(spec=SCHEMA, path=""):
             default = f"= {fspec['default_from']}" + (f" * {fspec['scale']}" if "scale" in fspec else "")
         else:
             default = "optional" if fspec.get("optional") else "required"
-        if "variants" in spec and key != spec["select"]:
-            users = [c for c, keys in spec["variants"].items() if key in keys]
-            if users:
-                default = ", ".join(f"{c}: {spec['variants'][c][key]}".replace(REQUIRED, "required") for c in users)
+        for select, variants in selectors(spec):
+            users = [c for c, keys in variants.items() if key in keys]
+            if users and key != select:
+                default = ", ".join(f"{c}: {variants[c][key]}".replace(REQUIRED, "required") for c in users)
         yield full, fspec["type"], default, fspec.get("units", ""), fspec["doc"]

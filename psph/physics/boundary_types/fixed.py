@@ -1,0 +1,70 @@
+"""Held temperature (Dirichlet): T a number, a table [[t0, T0], [t1, T1], ...] (linear between the
+points, held before the first and after the last) or a sinusoid {mean, amplitude, period, phase}.
+Without kappa the boundary is a perfect reservoir: the held T sits at the material's edge."""
+
+import math
+
+import numpy as np
+
+from psph.physics.boundary_types import HELD
+from psph.spec import REQUIRED, field, temperature
+
+NAME, ORDER = "fixed", 1
+DOC = "holds T (a number, a table [[t, T], ...] or a sinusoid {mean, amplitude, period, phase})"
+WHERE = ("walls", "bodies")
+KEYS = {"T": REQUIRED}  # kappa: every type accepts it (only a held boundary uses it)
+PARTICLES, SLIP, THERMAL = True, False, HELD
+
+
+def fields(where):
+    return {
+        "T": temperature(
+            f"held {where} temperature: a number, [[t, T], ...] (linear, held after the last) or "
+            "{ mean, amplitude, period, phase }",
+            type_="schedule",
+        ),
+        "kappa": field(
+            "number",
+            f"{where} thermal conductivity (absent: perfect reservoir, T held at the material edge)",
+            units="W/(m degC)",
+            ge=0.0,
+            optional=True,
+        ),
+    }
+
+
+def thermal(spec):
+    return 0.0, 0.0, 0.0
+
+
+def kappa(spec):
+    return float(spec["kappa"]) if spec.get("kappa") is not None else math.inf
+
+
+def constant(schedule) -> bool:
+    return not isinstance(schedule, (list, dict))
+
+
+def held(schedule, t: float) -> float:
+    """The held temperature at time t."""
+    if constant(schedule):
+        return float(schedule)
+    if isinstance(schedule, dict):
+        s = schedule
+        return s["mean"] + s["amplitude"] * math.sin(2.0 * math.pi * t / s["period"] + s["phase"])
+    times, values = zip(*schedule)
+    return float(np.interp(t, times, values))
+
+
+def held_range(schedule) -> tuple:
+    """(lowest, highest) temperature the schedule ever holds."""
+    if constant(schedule):
+        return float(schedule), float(schedule)
+    if isinstance(schedule, dict):
+        return schedule["mean"] - schedule["amplitude"], schedule["mean"] + schedule["amplitude"]
+    values = [v for _, v in schedule]
+    return min(values), max(values)
+
+
+def initial_T(spec, T0):
+    return spec["T"] if constant(spec["T"]) else held(spec["T"], 0.0)
