@@ -63,6 +63,11 @@ class Pipeline:
     def names(self):
         return [st.name for st in self.step]
 
+    @property
+    def ledger(self):
+        """The heat ledger (psph.effects.heat_balance) of a scene that books its heat, else None."""
+        return next((st.ledger for st in self.setup + self.step if getattr(st, "ledger", None) is not None), None)
+
     def _timed(self, name, fn, *args):
         t = time.perf_counter()
         fn(*args)

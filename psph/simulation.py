@@ -20,7 +20,7 @@ import numpy as np
 
 import psph
 from psph.errors import BlowUp, Interrupted, OutputError, PsphError
-from psph.io.diagnostics import DiagnosticsCSV
+from psph.io.diagnostics import COLUMNS, DiagnosticsCSV
 from psph.io import restart as restarts
 from psph.io.rundir import RunDirectory
 from psph.io.safe_snapshots import SafeSnapshotWriter
@@ -228,7 +228,9 @@ class Simulation:
         fl = P["kind"][sl] == FLUID
         m, vx, vy = P["m"][sl][fl], P["vx"][sl][fl], P["vy"][sl][fl]
         U, T = P["U"][sl][fl], P["T"][sl][fl]
-        sums = self.comm.sum_array([0.5 * np.sum(m * (vx * vx + vy * vy)), np.sum(m * U), np.sum(m)])
+        ledger = self.pipeline.ledger
+        heat = list(ledger.totals) if ledger is not None else []
+        sums = self.comm.sum_array([0.5 * np.sum(m * (vx * vx + vy * vy)), np.sum(m * U), np.sum(m)] + heat)
         maxs = self.comm.max_array(
             [np.sqrt(vx * vx + vy * vy).max(initial=0.0), T.max(initial=-np.inf), -T.min(initial=np.inf)]
         )
@@ -242,6 +244,7 @@ class Simulation:
             max_speed=maxs[0],
             T_min=-maxs[2],
             T_max=maxs[1],
+            **({} if ledger is None else dict(zip(ledger.columns, (float(v) for v in sums[3:])))),
         )
 
     def snapshot_fields(self):
@@ -529,10 +532,14 @@ class DiagnosticsOutput(RunObserver):
         self.comm, self.writer, self.csv = sim.comm, writer, None
         path = os.path.join(sim.out_dir, "diagnostics.csv")
         point = sim.restart
+        ledger = sim.pipeline.ledger
+        columns = COLUMNS + (ledger.columns if ledger is not None else ())
 
         def start():
             self.csv = (
-                DiagnosticsCSV(path) if point is None else restarts.reopen_diagnostics(path, point.diagnostics_rows)
+                DiagnosticsCSV(path, columns)
+                if point is None
+                else restarts.reopen_diagnostics(path, point.diagnostics_rows, columns)
             )
 
         on_rank0(self.comm, start, lambda exc: writer.output_error(exc, path))

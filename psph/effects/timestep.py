@@ -33,8 +33,12 @@ class TimeStep(Stage):
 
     @classmethod
     def build(cls, ctx):
+        from psph.effects.heat_balance import unbounded
+
         ph, layout = ctx.physics, ctx.layout
-        return cls(ctx.scene, ph.motion, ph.heat, ph.viscous, layout.fluid_nu_max, layout.T_range)
+        # heat sources and fluxes may take the temperature anywhere: no maximum principle to check
+        T_range = (-math.inf, math.inf) if unbounded(layout) else layout.T_range
+        return cls(ctx.scene, ph.motion, ph.heat, ph.viscous, layout.fluid_nu_max, T_range)
 
     def local_limits(self, s):
         P, i0, i1, h = s.P, s.i0, s.i1, s.h

@@ -29,26 +29,25 @@ def _format(column: str, value) -> str:
 
 class DiagnosticsCSV:
     """Creates (truncates) ``path`` with the header; ``write_row`` appends one flushed row.
+    ``columns``: COLUMNS and, in a scene with a heat ledger, its heat_in_<boundary> and heat_generated.
 
     Call on rank 0 only.  The file is reopened per row so nothing is lost on a crash.
     """
 
-    columns = COLUMNS
-
-    def __init__(self, path):
-        self.path = os.fspath(path)
+    def __init__(self, path, columns=COLUMNS):
+        self.path, self.columns = os.fspath(path), tuple(columns)
         with open(self.path, "w", newline="", encoding="utf-8") as out:
-            out.write(",".join(COLUMNS) + "\n")
+            out.write(",".join(self.columns) + "\n")
 
     def write_row(self, row: dict) -> None:
-        missing = [c for c in COLUMNS if c not in row]
-        unknown = [k for k in row if k not in COLUMNS]
+        missing = [c for c in self.columns if c not in row]
+        unknown = [k for k in row if k not in self.columns]
         if missing or unknown:
             raise ValueError(
                 f"diagnostics row: missing columns {missing}, unknown columns {unknown}; "
-                f"expected exactly {list(COLUMNS)}"
+                f"expected exactly {list(self.columns)}"
             )
-        line = ",".join(_format(c, row[c]) for c in COLUMNS)
+        line = ",".join(_format(c, row[c]) for c in self.columns)
         with open(self.path, "a", newline="", encoding="utf-8") as out:
             out.write(line + "\n")
             out.flush()

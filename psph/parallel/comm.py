@@ -7,6 +7,8 @@ ranks), `bytes_sent` the payload this rank sent point to point or all-to-all.
 import sys
 import time
 
+import math
+
 import numpy as np
 from mpi4py import MPI
 
@@ -49,6 +51,13 @@ class Comm:
 
     def sum_array(self, values) -> np.ndarray:
         return self._allreduce(values, np.float64, MPI.SUM)
+
+    def exact_sums(self, arrays) -> list:
+        """The correctly rounded global sum of each array's entries over every rank (math.fsum of all
+        of them): the same bits for any number of ranks and any order of the entries."""
+        local = [np.ascontiguousarray(a, dtype=np.float64) for a in arrays]
+        parts = [local] if self.size == 1 else self._timed(self.mpi.allgather, local)
+        return [math.fsum(float(v) for rank in parts for v in rank[k]) for k in range(len(local))]
 
     def max_array(self, values) -> np.ndarray:
         return -self.min_array(-np.asarray(values, dtype=np.float64))

@@ -5,8 +5,9 @@
 The pair term is written so that it is exactly antisymmetric in floating point (every
 product is symmetric in i, j except T_i - T_j), so the heat one particle gains is the heat
 its neighbour loses, to the last bit: total energy changes only by summation round-off.
-eta^2 = 0.01 h^2 keeps the term finite for coincident particles. An adiabatic boundary has
-kappa = 0, so every pair with it passes no heat. A fixed-temperature boundary with kappa = inf
+eta^2 = 0.01 h^2 keeps the term finite for coincident particles. The particles of an adiabatic,
+flux or convective boundary have the material's conductivity and a temperature that makes the
+heat through them the condition's (psph.physics.thermal). A fixed-temperature boundary with kappa = inf
 is a perfect reservoir: the pair conductivity is the limit 4 kappa_i, which puts the held
 temperature at the material's edge rather than on the first wall row half a spacing further
 out (first-order error otherwise). This module supplies the conduction TERM of the rates pass
@@ -25,16 +26,23 @@ ETA2_OVER_H2 = 0.01
 
 
 @njit(cache=True)
-def conduction_pair(F, r2, eta2, kappa_i, kappa_j, T_i, T_j, n_i, n_j):
-    """m_i dU_i/dt contribution of neighbour j (exactly minus that of i on j)."""
+def pair_conductivity(kappa_i, kappa_j):
+    """4 kappa_i kappa_j / (kappa_i + kappa_j), symmetric in i, j; the limits for 0 and inf."""
     k_sum = kappa_i + kappa_j
     if k_sum == 0.0 or k_sum == math.inf:
         if kappa_i == kappa_j:  # both adiabatic, or two reservoirs: nothing flows
             return 0.0
-        k_ij = 4.0 * min(kappa_i, kappa_j)
-    else:
-        k_ij = 4.0 * (kappa_i * kappa_j) / k_sum
-    return k_ij * (T_i - T_j) * (r2 * F) / ((r2 + eta2) * (n_i * n_j))
+        return 4.0 * min(kappa_i, kappa_j)
+    return 4.0 * (kappa_i * kappa_j) / k_sum
+
+
+@njit(cache=True)
+def conduction_pair(F, r2, eta2, kappa_i, kappa_j, T_i, T_j, n_i, n_j):
+    """m_i dU_i/dt contribution of neighbour j (exactly minus that of i on j)."""
+    k_sum = kappa_i + kappa_j
+    if (k_sum == 0.0 or k_sum == math.inf) and kappa_i == kappa_j:  # both adiabatic, or two reservoirs
+        return 0.0
+    return pair_conductivity(kappa_i, kappa_j) * (T_i - T_j) * (r2 * F) / ((r2 + eta2) * (n_i * n_j))
 
 
 # --------------------------------------------------------------------------- the term of the rates pass

@@ -41,6 +41,7 @@ class Boundary:
     parameters: tuple  # (q, h, T_inf)
     surface: tuple  # (PLANE, nx, ny, px, py) or (CIRCLE, cx, cy, R, 0)
     schedule: object = None  # a held boundary's T (number, table or sinusoid)
+    area: float = 0.0  # of its surface facing the material (a length in 2D: per metre of depth)
 
 
 @dataclass
@@ -193,7 +194,7 @@ def _mirror_across(surface, x, y):
     return a + (x - a) * (2.0 * c - r) / r, b + (y - b) * (2.0 * c - r) / r
 
 
-def _boundary_group(kind, x, y, spec, name, surface, mat, T0, material):
+def _boundary_group(kind, x, y, spec, name, surface, area, mat, T0, material):
     """A wall side's or body's particles with the initial fields and thermal condition of its type."""
     btype = boundary_types.of(spec)
     kappa = btype.kappa(spec)
@@ -208,7 +209,7 @@ def _boundary_group(kind, x, y, spec, name, surface, mat, T0, material):
             return T_, props
 
     schedule = spec.get("T") if btype.THERMAL == boundary_types.HELD else None
-    boundary = Boundary(name, 0, 0, btype.THERMAL, btype.thermal(spec), surface, schedule)
+    boundary = Boundary(name, 0, 0, btype.THERMAL, btype.thermal(spec), surface, schedule, area)
     return _Group(kind, x, y, fields, boundary)
 
 
@@ -265,10 +266,12 @@ def _groups(scene, geo) -> list:
                 ok &= wy < ny * dx
             wx, wy = wx[ok], wy[ok]
         kind = WALL if not btype.SLIP else SLIP_X if side in ("left", "right") else SLIP_Y
-        groups.append(_boundary_group(kind, wx, wy, spec, side, surface, mat, T0, material))
+        area = Ly if side in ("left", "right") else Lx
+        groups.append(_boundary_group(kind, wx, wy, spec, side, surface, area, mat, T0, material))
     for k, (bx, by, body) in enumerate(bodies):
         surface = (CIRCLE, float(body["center"][0]), float(body["center"][1]), float(body["radius"]), 0.0)
-        groups.append(_boundary_group(BODY, bx, by, body, f"bodies[{k}]", surface, mat, T0, material))
+        area = 2.0 * math.pi * float(body["radius"])
+        groups.append(_boundary_group(BODY, bx, by, body, f"bodies[{k}]", surface, area, mat, T0, material))
     return groups
 
 

@@ -20,7 +20,7 @@ def thermal(spec):
 
 
 def kappa(spec):
-    return 0.0  # TEMPORARY bitwise check
+    return None
 
 
 def initial_T(spec, T0):

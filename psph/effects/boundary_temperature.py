@@ -1,0 +1,95 @@
+"""Boundary temperatures before the rates pass (psph.physics.thermal), in the boundary_condition phase:
+
+held_temperature   T(t) of the held boundaries whose T changes in time (a table or a sinusoid):
+                   at the end of the step (the rates it feeds), at t in the setup;
+wall_temperature   adiabatic (mirror), flux and convective boundaries from the material next to
+                   them, each shifted by one constant so that its total heat is imposed: 0 through
+                   an adiabatic boundary, q A through a flux one, h A (T_inf - T_s) through a
+                   convective one. Wanted with heat and such a boundary.
+"""
+
+import math
+
+import numpy as np
+
+from psph.effects import Stage, effect
+from psph.particles import FLUID, GrowingBuffers
+from psph.physics import thermal
+from psph.physics.boundary_types import CONVECTIVE, FLUX, HELD, MIRROR, fixed
+from psph.physics.conduction import ETA2_OVER_H2
+from psph.physics.fields import Fields
+
+
+def time_varying(b) -> bool:
+    """Is boundary b (psph.scene.layout.Boundary) held at a temperature that changes in time?"""
+    return b.thermal == HELD and not fixed.constant(b.schedule)
+
+
+def _held_wanted(ctx) -> bool:
+    return ctx.physics.heat and any(time_varying(b) for b in ctx.layout.boundaries)
+
+
+def _derived_wanted(ctx) -> bool:
+    return ctx.physics.heat and any(b.thermal in (MIRROR, FLUX, CONVECTIVE) for b in ctx.layout.boundaries)
+
+
+@effect("held_temperature", "boundary_condition", wanted=_held_wanted)
+class HeldTemperature(Stage):
+    name = "held_temperature"
+    fields = Fields(order=("kind", "id", "T"), writes=("T",))
+
+    def __init__(self, layout, in_step: bool):
+        self.boundaries, self.in_step = layout.boundaries, in_step
+        self.ranges = thermal.boundary_table(layout.boundaries)[0]
+
+    @classmethod
+    def build(cls, ctx):
+        return cls(ctx.layout, ctx.loop == "step")
+
+    def run(self, s):
+        t = s.t + s.dt if self.in_step else s.t
+        held = np.array([fixed.held(b.schedule, t) if time_varying(b) else math.nan for b in self.boundaries])
+        kind, ids, T = self.fields.arrays(s.P)
+        thermal.held_temperature(s.i0, s.i1, kind, ids, self.ranges, held, T)
+
+
+@effect("wall_temperature", "boundary_condition", wanted=_derived_wanted)
+class WallTemperature(Stage):
+    """Temperatures of the adiabatic, flux and convective boundaries from the material next to them;
+    each mirror (adiabatic) boundary shifted by one constant so that no heat crosses it, each flux
+    boundary so that exactly q A does (psph.physics.thermal)."""
+
+    name = "wall_temperature"
+    fields = thermal.WALL_TEMPERATURE
+
+    def __init__(self, layout):
+        self.table = thermal.boundary_table(layout.boundaries)
+        # the boundaries whose total heat is imposed: 0 through a mirror, q A through a flux surface
+        self.imposed = [k for k, b in enumerate(layout.boundaries) if b.thermal in (MIRROR, FLUX)]
+        self.heat = [b.parameters[0] * b.area if b.thermal == FLUX else 0.0 for b in layout.boundaries]
+        self.starts = np.array([b.id0 for b in layout.boundaries], dtype=np.int64)
+        self.eta2 = ETA2_OVER_H2 * layout.h * layout.h
+        self.scratch = GrowingBuffers(2)
+        self.shift = np.zeros(len(layout.boundaries))
+
+    def run(self, s):
+        P = s.P
+        excess, weight = self.scratch.views(len(P))
+        fields = thermal.WALL_TEMPERATURE.arrays(P)
+        thermal.wall_temperature(s.i0, s.i1, s.nb, s.kp, self.eta2, self.table, fields, (excess, weight))
+        if not self.imposed:
+            return
+        sl = s.owned()
+        bound = np.flatnonzero(P["kind"][sl] != FLUID)
+        which = np.searchsorted(self.starts, P["id"][sl][bound], side="right") - 1
+        parts = []
+        for b in self.imposed:
+            rows = s.i0 + bound[which == b]
+            parts += [excess[rows], weight[rows]]
+        sums = s.domain.comm.exact_sums(parts)
+        for k, b in enumerate(self.imposed):
+            # the material gets -scale (excess - shift weight) from the boundary: make it the imposed heat
+            total_excess, total_weight = sums[2 * k], sums[2 * k + 1]
+            target = total_excess + self.heat[b] / s.conduction_scale
+            self.shift[b] = target / total_weight if total_weight != 0.0 else 0.0
+        thermal.shift_temperature(s.i0, s.i1, P["kind"], P["id"], self.table[0], self.shift, P["T"])
