@@ -55,41 +55,53 @@ class HeldTemperature(Stage):
 
 @effect("wall_temperature", "boundary_condition", wanted=_derived_wanted)
 class WallTemperature(Stage):
-    """Temperatures of the adiabatic, flux and convective boundaries from the material next to them;
-    each mirror (adiabatic) boundary shifted by one constant so that no heat crosses it, each flux
-    boundary so that exactly q A does (psph.physics.thermal)."""
+    """Temperatures of the adiabatic, flux and convective boundaries from the material next to them,
+    each boundary shifted by one constant so that its total heat is the imposed one."""
 
     name = "wall_temperature"
     fields = thermal.WALL_TEMPERATURE
 
     def __init__(self, layout):
         self.table = thermal.boundary_table(layout.boundaries)
-        # the boundaries whose total heat is imposed: 0 through a mirror, q A through a flux surface
-        self.imposed = [k for k, b in enumerate(layout.boundaries) if b.thermal in (MIRROR, FLUX)]
-        self.heat = [b.parameters[0] * b.area if b.thermal == FLUX else 0.0 for b in layout.boundaries]
+        # the boundaries whose total heat is imposed: 0 through a mirror, q A through a flux surface,
+        # h A (T_inf - T_s) through a convective one (T_s the weighted mean surface temperature)
+        self.imposed = [k for k, b in enumerate(layout.boundaries) if b.thermal in (MIRROR, FLUX, CONVECTIVE)]
+        self.boundaries = layout.boundaries
         self.starts = np.array([b.id0 for b in layout.boundaries], dtype=np.int64)
         self.eta2 = ETA2_OVER_H2 * layout.h * layout.h
-        self.scratch = GrowingBuffers(2)
+        self.scratch = GrowingBuffers(3)
+        self.work = np.zeros((4, 5))  # the fit's normal equations (psph.physics.thermal)
         self.shift = np.zeros(len(layout.boundaries))
+
+    @classmethod
+    def build(cls, ctx):
+        return cls(ctx.layout)
+
+    def imposed_heat(self, b, total_weight, total_surface) -> float:
+        """The heat per second boundary b passes into the material."""
+        boundary = self.boundaries[b]
+        q, h, T_inf = boundary.parameters
+        if boundary.thermal == CONVECTIVE:
+            q = h * (T_inf - total_surface / total_weight)
+        return q * boundary.area if boundary.thermal != MIRROR else 0.0
 
     def run(self, s):
         P = s.P
-        excess, weight = self.scratch.views(len(P))
+        scratch = self.scratch.views(len(P))
         fields = thermal.WALL_TEMPERATURE.arrays(P)
-        thermal.wall_temperature(s.i0, s.i1, s.nb, s.kp, self.eta2, self.table, fields, (excess, weight))
-        if not self.imposed:
-            return
+        thermal.wall_temperature(s.i0, s.i1, s.nb, s.kp, self.eta2, self.table, fields, scratch + (self.work,))
         sl = s.owned()
         bound = np.flatnonzero(P["kind"][sl] != FLUID)
         which = np.searchsorted(self.starts, P["id"][sl][bound], side="right") - 1
         parts = []
         for b in self.imposed:
             rows = s.i0 + bound[which == b]
-            parts += [excess[rows], weight[rows]]
+            parts += [a[rows] for a in scratch]
         sums = s.domain.comm.exact_sums(parts)
         for k, b in enumerate(self.imposed):
             # the material gets -scale (excess - shift weight) from the boundary: make it the imposed heat
-            total_excess, total_weight = sums[2 * k], sums[2 * k + 1]
-            target = total_excess + self.heat[b] / s.conduction_scale
-            self.shift[b] = target / total_weight if total_weight != 0.0 else 0.0
+            total_excess, total_weight, total_surface = sums[3 * k : 3 * k + 3]
+            if total_weight != 0.0:
+                heat = self.imposed_heat(b, total_weight, total_surface)
+                self.shift[b] = (total_excess + heat / s.conduction_scale) / total_weight
         thermal.shift_temperature(s.i0, s.i1, P["kind"], P["id"], self.table[0], self.shift, P["T"])

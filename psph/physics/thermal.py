@@ -6,24 +6,23 @@ type decides is their temperature (psph.physics.boundary_types):
   held (fixed)  T(t) of the scene: a number, a table or a sinusoid (held_temperature).
   the others    from the material next to them, in one gather over the boundary particles
                 (wall_temperature), with the conduction weights w_j = k_wj r^2 F / ((r^2 + eta^2) n_w n_j)
-                of the rates pass itself: the weighted mean T_bar of the neighbours, extrapolated
-                back to the boundary particle along the surface with the neighbours' own tangential
-                slope (a least-squares fit; this is what makes corners and curved surfaces right to
-                second order) and across it with the normal gradient g = -q / kappa:
-                    T_w = T_bar - slope t_bar - g (d_bar - d_w)
-                (t_bar, d_bar: the neighbours' weighted mean tangential offset and distance from the
-                surface, positive in the material; d_w < 0 the boundary particle's).
-    adiabatic:  q = 0, T_w kept within the neighbours' range (no new extremum). The heat the material
-                gets from a boundary particle is sum w_j (T_w - T_j) = (sum w_j)(T_w - T_bar); every
-                mirror boundary's particles are shifted by one constant so that its sum over the whole
-                boundary is zero (a correctly rounded global sum, the same bits on any number of ranks):
-                no heat crosses, to round-off, and the material keeps its whole conduction stencil
-                (the cut stencil of kappa = 0 walls was a first-order error: Nu 0.982 in the
-                pure-conduction cavity).
-    flux:       q given; a linear profile of slope g is extended into the boundary, so the stencil
-                carries q across the surface.
-    convective: q = h (T_inf - T_s) with T_s = T_e - g d_bar (T_e the tangentially extrapolated mean),
-                solved together: T_s = (T_e + beta T_inf) / (1 + beta), beta = h d_bar / kappa_w.
+                of the rates pass itself: a weighted least-squares fit of the neighbours' T,
+                    T = a (1 + lam d) + mu d + b t + c t^2 + e d^2
+                (t: offset along the surface from the boundary particle, d: distance from the surface,
+                positive in the material), whose normal gradient at the surface is the condition's,
+                g = lam a + mu, evaluated at the boundary particle (t = 0, d = d_w < 0). Quadratic along
+                and across the surface, so a curved profile is mirrored to second order (a plain
+                weighted mean was off by T'' h^2 / 2, a first-order error in the heat it passes).
+    adiabatic:  g = 0, T_w kept within the neighbours' range (no new extremum);
+    flux:       g = -q / kappa;
+    convective: g = -(h / kappa) (T_inf - a), a the surface temperature.
+Each boundary's total is then imposed by shifting all its particles by one constant: the heat the
+material gets from a boundary particle is -(sum w_j)(T_w - T_bar) (T_bar the weighted mean), and its
+sum over the boundary (a correctly rounded global sum, the same bits on any number of ranks) is made
+0 for an adiabatic boundary (no heat crosses, to round-off), q A for a flux one and h A (T_inf - T_s)
+for a convective one (T_s the mean of the particles' surface temperatures a). The adiabatic walls
+keep the material's whole conduction stencil: the cut stencil of kappa = 0 walls was a first-order
+error (Nu 0.982 in the pure-conduction cavity at 30 cells).
 The boundary's particles have the conductivity of the material they face (psph.scene.layout).
 
 heat_crossing sums, per boundary, the same pair terms the rates pass gave the material
@@ -67,7 +66,7 @@ def surface_distance(surface, x, y):
 
 
 # ------------------------------------------------------------------ boundary temperature gather
-# data = (eta2, ranges, codes, parameters, surfaces, kind, ids, x, y, T, kappa, n, excess, weight)
+# data = (eta2, ranges, codes, parameters, surfaces, kind, ids, x, y, T, kappa, n, excess, weight, surface_T, work)
 @pair_term
 def _derived(i, data):
     kind, ids, ranges, codes = data[5], data[6], data[1], data[2]
@@ -97,67 +96,115 @@ def surface_tangent(surface, x, y):
 
 @pair_term
 def _load(i, data):
-    eta2, ranges, codes, parameters, surfaces, kind, ids, x, y, T, kappa, n, excess, weight = data
+    eta2, ranges, codes, parameters, surfaces, kind, ids, x, y, T, kappa, n, excess, weight, surface_T, work = data
     b = boundary_of(ids[i], ranges)
     tx, ty = surface_tangent(surfaces[b], x[i], y[i])
-    return b, kappa[i], n[i], surface_distance(surfaces[b], x[i], y[i]), tx, ty
+    lam, mu = 0.0, 0.0  # the normal gradient g = lam T_surface + mu (psph.physics.boundary_types)
+    if kappa[i] > 0.0:
+        if codes[b] == FLUX:
+            mu = -parameters[b, 0] / kappa[i]
+        elif codes[b] == CONVECTIVE:
+            lam = parameters[b, 1] / kappa[i]
+            mu = -lam * parameters[b, 2]
+    return b, kappa[i], n[i], tx, ty, lam, mu
 
 
 @pair_term
 def _start(i, owned, kp, data):
-    # sums of w, w T, w t, w t^2, w t T, w d (t: tangential offset of the neighbour), lowest and highest T
-    return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1e300, -1e300
+    # weighted normal equations of the fit T = a (1 + lam d) + mu d + b t + c t^2 + e d^2 (t: the
+    # neighbour's offset along the surface, d: its distance from it): the 10 entries of the matrix,
+    # the 4 of the right-hand side (after sum w and sum w T), and the lowest and highest neighbour T
+    return (0.0,) * 16 + (1e300, -1e300)
 
 
 @pair_term
 def _gather(acc, li, j, d, r2, kp, data):
     kernel, h, sigma, support2, inv_h = kp
-    eta2, ranges, codes, parameters, surfaces, kind, ids, x, y, T, kappa, n, excess, weight = data
-    b, kappa_i, n_i, depth_i, tx, ty = li
-    sw, swT, swt, swtt, swtT, swd, T_lo, T_hi = acc
+    eta2, ranges, codes, parameters, surfaces, kind, ids, x, y, T, kappa, n, excess, weight, surface_T, work = data
+    b, kappa_i, n_i, tx, ty, lam, mu = li
     F = kernel_f(kernel, (r2**0.5) * inv_h, sigma, h)
     w = pair_conductivity(kappa_i, kappa[j]) * (r2 * F) / ((r2 + eta2) * (n_i * n[j]))
     t = -(d[0] * tx + d[1] * ty)  # d = r_i - r_j
-    Tj = T[j]
+    dist = surface_distance(surfaces[b], x[j], y[j])
+    p0, p1, p2, p3 = 1.0 + lam * dist, t, t * t, dist * dist
+    v = T[j] - mu * dist
+    sw, swT, m00, m01, m02, m03, m11, m12, m13, m22, m23, m33, r0, r1, r2_, r3, T_lo, T_hi = acc
     return (
         sw + w,
-        swT + w * Tj,
-        swt + w * t,
-        swtt + w * t * t,
-        swtT + w * t * Tj,
-        swd + w * surface_distance(surfaces[b], x[j], y[j]),
-        min(T_lo, Tj),
-        max(T_hi, Tj),
+        swT + w * T[j],
+        m00 + w * p0 * p0,
+        m01 + w * p0 * p1,
+        m02 + w * p0 * p2,
+        m03 + w * p0 * p3,
+        m11 + w * p1 * p1,
+        m12 + w * p1 * p2,
+        m13 + w * p1 * p3,
+        m22 + w * p2 * p2,
+        m23 + w * p2 * p3,
+        m33 + w * p3 * p3,
+        r0 + w * p0 * v,
+        r1 + w * p1 * v,
+        r2_ + w * p2 * v,
+        r3 + w * p3 * v,
+        min(T_lo, T[j]),
+        max(T_hi, T[j]),
     )
 
 
 @pair_term
+def _fit(acc, work):
+    """(a, e) of the least-squares fit (a: the surface value under the particle, e: the normal
+    curvature): the 4-term fit, or the largest leading part of it whose matrix is well conditioned
+    (a deep boundary particle sees a single row of the material)."""
+    m00, m01, m02, m03, m11, m12, m13, m22, m23, m33, r0, r1, r2, r3 = acc[2:16]
+    rows = ((m00, m01, m02, m03, r0), (m01, m11, m12, m13, r1), (m02, m12, m22, m23, r2), (m03, m13, m23, m33, r3))
+    for size in range(4, 0, -1):
+        for r in range(size):
+            for c in range(size):
+                work[r, c] = rows[r][c]
+            work[r, 4] = rows[r][4]
+        ok = True
+        for k in range(size):  # Gaussian elimination; the matrix is definite (weights of one sign)
+            pivot = work[k, k]
+            if not abs(pivot) > 1e-9 * abs(work[0, 0]) or pivot == 0.0:
+                ok = False
+                break
+            for r in range(k + 1, size):
+                f = work[r, k] / pivot
+                for c in range(k, size):
+                    work[r, c] -= f * work[k, c]
+                work[r, 4] -= f * work[k, 4]
+        if not ok:
+            continue
+        for k in range(size - 1, -1, -1):
+            total = work[k, 4]
+            for c in range(k + 1, size):
+                total -= work[k, c] * work[c, 4]
+            work[k, 4] = total / work[k, k]
+        return work[0, 4], (work[3, 4] if size == 4 else 0.0)
+    return 0.0, 0.0
+
+
+@pair_term
 def _set_temperature(i, acc, data):
-    eta2, ranges, codes, parameters, surfaces, kind, ids, x, y, T, kappa, n, excess, weight = data
-    sw, swT, swt, swtt, swtT, swd, T_lo, T_hi = acc
+    eta2, ranges, codes, parameters, surfaces, kind, ids, x, y, T, kappa, n, excess, weight, surface_T, work = data
+    sw, swT, T_lo, T_hi = acc[0], acc[1], acc[16], acc[17]
     excess[i] = 0.0
     weight[i] = 0.0
+    surface_T[i] = 0.0
     if sw == 0.0:  # no conducting material within reach: keep the temperature
         return 0.0
     b = boundary_of(ids[i], ranges)
-    T_bar = swT / sw
-    t_bar = swt / sw
-    spread = swtt / sw - t_bar * t_bar
-    slope = (swtT / sw - t_bar * T_bar) / spread if spread > 1e-4 * eta2 else 0.0
-    # along the surface: the material's own slope, from the neighbours' centroid back to t = 0
-    T_w = T_bar - slope * t_bar
-    if codes[b] == MIRROR or kappa[i] == 0.0:
-        T_w = min(max(T_w, T_lo), T_hi)  # no new extremum: the maximum principle survives at corners
-    else:
-        d_bar = swd / sw
-        q = parameters[b, 0]
-        if codes[b] == CONVECTIVE:
-            h_c, T_inf = parameters[b, 1], parameters[b, 2]
-            beta = h_c * d_bar / kappa[i]
-            T_surface = (T_w + beta * T_inf) / (1.0 + beta)
-            q = h_c * (T_inf - T_surface)
-        T_w += (q / kappa[i]) * (d_bar - surface_distance(surfaces[b], x[i], y[i]))
-    excess[i] = sw * (T_w - T_bar)  # minus the heat the material gets from it (before the calibration)
+    li = _load(i, data)
+    lam, mu = li[5], li[6]
+    a, e = _fit(acc, work)
+    d_w = surface_distance(surfaces[b], x[i], y[i])
+    T_w = a * (1.0 + lam * d_w) + mu * d_w + e * d_w * d_w
+    if codes[b] == MIRROR:
+        T_w = min(max(T_w, T_lo), T_hi)  # no new extremum: the maximum principle survives
+    if codes[b] == CONVECTIVE:
+        surface_T[i] = sw * a
+    excess[i] = sw * T_w - swT  # minus the heat the material gets from it (before the calibration)
     weight[i] = sw
     T[i] = T_w
     return 0.0
@@ -182,13 +229,13 @@ WALL_TEMPERATURE = Fields(order=("kind", "id", "x", "y", "T", "kappa", "n"), wri
 def wall_temperature(i0, i1, nb, kp, eta2, table, fields, scratch):
     """T of the owned boundary particles of every mirror, flux and convective boundary.
     table = (ranges (k, 2) ids, codes (k,), parameters (k, 3) q h T_inf, surfaces (k, 5));
-    fields: the arrays of WALL_TEMPERATURE; scratch = (excess, weight), one entry per local particle:
-    sum w (T_w - T_bar) and sum w of each boundary particle, for the shift that imposes a boundary's
-    total heat (psph.effects.boundary_temperature)."""
+    fields: the arrays of WALL_TEMPERATURE; scratch = (excess, weight, surface_T), one entry per local
+    particle: sum w (T_w - T_bar), sum w and (sum w) T_surface (convective) of each boundary particle,
+    for the shift that imposes a boundary's total heat (psph.effects.boundary_temperature)."""
     kind, ids, x, y, T, kappa, n = fields
     ranges, codes, parameters, surfaces = table
-    excess, weight = scratch
-    data = (eta2, ranges, codes, parameters, surfaces, kind, ids, x, y, T, kappa, n, excess, weight)
+    excess, weight, surface_T, work = scratch
+    data = (eta2, ranges, codes, parameters, surfaces, kind, ids, x, y, T, kappa, n, excess, weight, surface_T, work)
     _wall_temperature(i0, i1, nb, kp, (x, y), data)
 
 
