@@ -38,11 +38,11 @@ def test_unknown_phase_or_loop_is_refused():
 
 def test_the_step_is_the_wanted_effects_in_phase_order():
     p = pipeline("demo")
-    rates = ["neighbours", "density", "temperature", "eos", "wall_pressure", "momentum+conduction"]
+    rates = ["neighbours", "density", "temperature", "eos", "wall_pressure", "wall_temperature", "momentum+conduction"]
     assert p.names() == ["kick", "drift", "wall_reflection"] + rates + ["kick", "timestep"]
     assert [st.name for st in p.setup] == rates + ["timestep"]
     still = pipeline("demo", "physics.motion=false")
-    assert still.names() == ["kick", "temperature", "conduction", "kick", "timestep"]
+    assert still.names() == ["kick", "temperature", "wall_temperature", "conduction", "kick", "timestep"]
     assert pipeline("demo", settle=True).names()[-2:] == ["settle_damping", "timestep"]
     assert "settle_damping" not in pipeline("demo").names()
 
@@ -51,19 +51,19 @@ def test_an_effect_is_one_registered_class(monkeypatch):
     """What a new effect module does: register a Stage in a phase, wanted by the scene's physics."""
     monkeypatch.setattr(effects, "_REGISTRY", dict(effects._REGISTRY))
 
-    @effect("heat_source", "body_forces", wanted=lambda ctx: ctx.physics.heat)
-    class HeatSource(Stage):
-        name = "heat_source"
+    @effect("example_source", "body_forces", wanted=lambda ctx: ctx.physics.heat)
+    class ExampleSource(Stage):
+        name = "example_source"
         fields = fields.Fields(order=("kind", "dUdt"), writes=("dUdt",))
 
         def run(self, s):
             pass
 
     with_heat = pipeline("demo")
-    assert with_heat.names()[-4:] == ["momentum+conduction", "heat_source", "kick", "timestep"]
-    assert [st.name for st in with_heat.setup][-2:] == ["heat_source", "timestep"]
+    assert with_heat.names()[-4:] == ["momentum+conduction", "example_source", "kick", "timestep"]
+    assert [st.name for st in with_heat.setup][-2:] == ["example_source", "timestep"]
     assert with_heat.step[-3].writes == ("dUdt",)
-    assert "heat_source" not in pipeline("demo", "physics.conduction=false").names()
+    assert "example_source" not in pipeline("demo", "physics.conduction=false").names()
 
 
 def test_positional_kernels_take_their_arrays_in_the_declared_order():

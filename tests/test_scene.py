@@ -274,9 +274,7 @@ def test_regions_validated_structure():
 
 def test_bodies():
     out = validate(scene(bodies=[{"center": [0.5, 0.5], "radius": 0.1, "T": 80}]))["bodies"]
-    assert out == [
-        {"shape": "circle", "center": [0.5, 0.5], "radius": 0.1, "type": "fixed", "T": 80.0, "kappa": None}
-    ]
+    assert out == [{"shape": "circle", "center": [0.5, 0.5], "radius": 0.1, "type": "fixed", "T": 80.0, "kappa": None}]
     e = error(scene(bodies=[{"center": [0.5, 0.5], "radius": 0.1, "T": 80}, {"center": [0, 0], "T": 1}]))
     assert e.path == "bodies[1].radius" and "required for shape 'circle'" in e.message
     e = error(scene(bodies=[{"center": [0.5, 0.5], "radius": 0.1}]))
@@ -559,3 +557,38 @@ def test_readme_lists_every_scene_key():
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     missing = [full for full, *_ in reference() if f"| `{full}` |" not in readme]
     assert not missing, f"README.md field table lacks {missing}: regenerate it from psph.scene.schema.reference()"
+
+
+def test_thermal_condition_keys():
+    """flux, convective and time-varying walls and bodies: their keys, checks and one-line errors."""
+    walls = {"left": {"type": "fixed", "T": [[0, 20], [10, 30]]}, "right": {"type": "flux", "q": -5.0}}
+    walls["top"] = {"type": "convective", "h": 10.0, "T_inf": 20.0}
+    walls["bottom"] = {"type": "fixed", "T": {"mean": 50.0, "amplitude": 5.0, "period": 60.0}}
+    out = validate(scene(walls=walls))["walls"]
+    assert out["left"]["T"] == [[0.0, 20.0], [10.0, 30.0]] and out["right"]["q"] == -5.0
+    assert out["bottom"]["T"] == {"mean": 50.0, "amplitude": 5.0, "period": 60.0, "phase": 0.0}
+    assert out["top"]["h"] == 10.0 and "q" not in out["top"]
+    cases = [
+        ({"left": {"type": "fixed", "T": [[1, 20], [0, 30]]}}, "walls.left.T", "times"),
+        ({"left": {"type": "fixed", "T": {"mean": 1, "amplitude": 1}}}, "walls.left.T.period", "required"),
+        (
+            {"left": {"type": "fixed", "T": {"mean": 1, "amplitude": 1, "period": 1, "phse": 0}}},
+            "walls.left.T.phse",
+            "",
+        ),
+        ({"left": {"type": "fixed", "T": [[0, -300]]}}, "walls.left.T", ">= -273.15"),
+        ({"left": {"type": "fixed", "T": "hot"}}, "walls.left.T", "expected a number, a table"),
+        ({"left": {"type": "adiabatic", "q": 5}}, "walls.left.q", "used only by type 'flux'"),
+        ({"left": {"type": "convective", "h": 5}}, "walls.left.T_inf", "required for type 'convective'"),
+        ({"left": {"type": "convective", "h": -5, "T_inf": 1}}, "walls.left.h", ">= 0"),
+    ]
+    for w, path, text in cases:
+        e = error(scene(walls=w))
+        assert e.path == path and text in e.message, (path, e)
+    body = {"center": [0.5, 0.5], "radius": 0.1, "type": "convective", "h": 2.0}
+    e = error(scene(bodies=[body]))
+    assert e.path == "bodies[0].T_inf" and "required for type 'convective'" in e.message
+    out = validate(scene(bodies=[dict(body, T_inf=20.0)]))["bodies"][0]
+    assert out["type"] == "convective" and "T" not in out
+    e = error(scene(initial={"regions": [{"shape": "box", "lower": [0, 0], "upper": [1, 1], "T": 1, "q_volume": "x"}]}))
+    assert e.path == "initial.regions[0].q_volume"

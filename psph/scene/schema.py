@@ -82,6 +82,7 @@ REGION = table(
     type_="tables",
 )
 
+
 def wall_side(name):
     """One side's table, built from the boundary types (psph.physics.boundary_types)."""
     return table(
