@@ -58,10 +58,8 @@ def _ledger_wanted(ctx) -> bool:
     return ctx.physics.heat and keeps_ledger(ctx.layout)
 
 
-@effect("heat_source", "body_forces", wanted=lambda ctx: ctx.physics.heat and ctx.layout.heat_sources)
-class HeatSource(Stage):
-    name = "heat_source"
-    fields = thermal.HEAT_SOURCE
+class _LedgerStage(Stage):
+    """A stage that books into the scene's ledger."""
 
     def __init__(self, ledger):
         self.ledger = ledger
@@ -69,6 +67,12 @@ class HeatSource(Stage):
     @classmethod
     def build(cls, ctx):
         return cls(ledger_of(ctx.layout))
+
+
+@effect("heat_source", "body_forces", wanted=lambda ctx: ctx.physics.heat and ctx.layout.heat_sources)
+class HeatSource(_LedgerStage):
+    name = "heat_source"
+    fields = thermal.HEAT_SOURCE
 
     def run(self, s):
         self.ledger.rates[-1] = thermal.heat_source(s.i0, s.i1, thermal.HEAT_SOURCE.arrays(s.P))
@@ -94,18 +98,11 @@ class HeatBalance(Stage):
         self.ledger.rates[: len(self.rates)] = s.conduction_scale * self.rates
 
 
-class LedgerKick(Stage):
+class LedgerKick(_LedgerStage):
     """The ledger's half kick, beside each half kick of U."""
 
     name = "heat_balance"
     fields = Fields(order=())
-
-    def __init__(self, ledger):
-        self.ledger = ledger
-
-    @classmethod
-    def build(cls, ctx):
-        return cls(ledger_of(ctx.layout))
 
     def run(self, s):
         self.ledger.integrate(0.5 * s.dt)

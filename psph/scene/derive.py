@@ -125,6 +125,11 @@ def _validated_inputs(raw: dict):
                     f'one); set walls.{side} = {{ type = "fixed", T = ... }} or remove flow.rayleigh'
                 ),
             )
+        if isinstance(spec.get("T"), (list, dict)):
+            raise SceneError(
+                f"walls.{side}.T",
+                "the [flow] derivation (flow.rayleigh) needs a constant side-wall temperature; give a number",
+            )
     if tables["walls"]["left"]["T"] == tables["walls"]["right"]["T"]:
         raise SceneError(
             "walls.right.T",

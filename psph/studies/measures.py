@@ -153,10 +153,11 @@ class Cavity:
     def __init__(self, scene: dict):
         walls = scene["walls"]
         sides = {s: walls[s] for s in ("left", "right")}
-        if any(w.get("type") != "fixed" for w in sides.values()) or walls["left"]["T"] == walls["right"]["T"]:
+        held = all(w.get("type") == "fixed" and not isinstance(w.get("T"), (list, dict)) for w in sides.values())
+        if not held or walls["left"]["T"] == walls["right"]["T"]:
             raise PsphError(
                 "measure: the scene is not a heated cavity (walls.left and walls.right must be "
-                "type 'fixed' at different temperatures)"
+                "type 'fixed' at different constant temperatures)"
             )
         self.scene = scene
         self.L, self.H = (float(v) for v in scene["domain"]["size"])

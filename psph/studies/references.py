@@ -8,6 +8,10 @@ scene is that problem and returns a Comparison (how to score a finished run agai
                      T = Tm + (dT/2) erf(s / (2 sqrt(alpha t))), s = signed distance into the region.
   plate-fixed-walls  motion off, all four walls fixed at one T, uniform initial T, uniform material:
                      the Fourier double series of a plate cooled (or heated) from its edges.
+  convective-slab    motion off, one wall convective (h, T_inf), the opposite wall and the other two
+                     adiabatic (or symmetry), uniform initial T and material: the Biot-number series
+                     of a slab cooled through h, T = T_inf + (T0 - T_inf) sum C_n exp(-l_n^2 Fo) cos(l_n s / L),
+                     l_n tan l_n = Bi = h L / kappa, s the distance from the insulated face.
   poiseuille         motion on, periodic x, no-slip walls at the bottom and top, uniform material, a body
                      force along x only, started from rest: transient plane Poiseuille flow
                      (Morris, Fox & Zhu 1997, eq. 21), scored on the velocity vx of every fluid particle.
@@ -96,6 +100,30 @@ def plate_series(x, y, t, a, b, T_initial, T_wall, alpha):
         e^{-alpha pi^2 (m^2/a^2 + n^2/b^2) t},
     evaluated as the product of the two 1D sine series the double series factors into."""
     return T_wall + (T_initial - T_wall) * _sine_series(x, a, t, alpha) * _sine_series(y, b, t, alpha)
+
+
+def biot_roots(Bi: float, count: int) -> np.ndarray:
+    """The first `count` roots of l tan l = Bi (one in each (k pi, k pi + pi/2)), by bisection."""
+    roots = np.empty(count)
+    for k in range(count):
+        lo, hi = k * math.pi, k * math.pi + 0.5 * math.pi
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if mid * math.tan(mid) < Bi:
+                lo = mid
+            else:
+                hi = mid
+        roots[k] = 0.5 * (lo + hi)
+    return roots
+
+
+def biot_series(s, t, length, Bi, alpha, T_initial, T_inf, terms=200):
+    """Slab of thickness `length` from T_initial, insulated at s = 0, cooled through h at s = length."""
+    lam = biot_roots(Bi, terms)[:, None]
+    C = 4.0 * np.sin(lam) / (2.0 * lam + np.sin(2.0 * lam))
+    s = np.asarray(s, dtype=np.float64)[None, :]
+    theta = np.sum(C * np.exp(-lam * lam * alpha * t / length**2) * np.cos(lam * s / length), axis=0)
+    return T_inf + (T_initial - T_inf) * theta
 
 
 def poiseuille_transient(y, t, height, body_force, nu, terms=200):
@@ -267,7 +295,9 @@ def _detect_plate(scene, layout):
     if not _conduction_only(scene) or scene["initial"].get("regions"):
         return None
     walls = [scene["walls"][s] for s in ("left", "right", "bottom", "top")]
-    if any(w["type"] != "fixed" for w in walls) or len({float(w["T"]) for w in walls}) != 1:
+    if any(w["type"] != "fixed" or isinstance(w["T"], (list, dict)) for w in walls):
+        return None
+    if len({float(w["T"]) for w in walls}) != 1:
         return None
     alpha, ok = _uniform_material(scene, layout)
     if not ok:
@@ -285,6 +315,44 @@ def _detect_plate(scene, layout):
         layout.extent,
         math.inf,
         dict(a=a, b=b, T_initial=T_initial, T_wall=T_wall, alpha=alpha),
+    )
+
+
+INSULATED = ("adiabatic", "symmetry")
+OPPOSITE = {"left": "right", "right": "left", "bottom": "top", "top": "bottom"}
+
+
+def _detect_biot(scene, layout):
+    if not _conduction_only(scene) or scene["initial"].get("regions"):
+        return None
+    walls = scene["walls"]
+    cooled = [side for side in OPPOSITE if walls[side]["type"] == "convective"]
+    if len(cooled) != 1 or any(walls[s]["type"] not in INSULATED for s in OPPOSITE if s != cooled[0]):
+        return None
+    props = _uniform_properties(layout, ("rho0", "cp", "kappa"))
+    if props is None or props["kappa"] <= 0:
+        return None
+    side = cooled[0]
+    axis = 0 if side in ("left", "right") else 1
+    length = float(layout.extent[axis])
+    h, T_inf = float(walls[side]["h"]), float(walls[side]["T_inf"])
+    Bi = h * length / props["kappa"]
+    alpha = props["kappa"] / (props["rho0"] * props["cp"])
+    T_initial = float(scene["initial"]["T"])
+    at_zero = side in ("left", "bottom")  # the cooled face is at coordinate 0
+
+    def exact(x, y, t):
+        c = (x, y)[axis]
+        return biot_series(c if not at_zero else length - c, t, length, Bi, alpha, T_initial, T_inf)
+
+    return Comparison(
+        exact,
+        f"slab {length:.4g} m cooled through h = {h:g} W/(m^2 C) at walls.{side} (Bi = {Bi:.4g}, Biot series), "
+        f"alpha = {alpha:.4g} m^2/s",
+        MARGIN_H * layout.h,
+        layout.extent,
+        math.inf,
+        dict(length=length, Bi=Bi, alpha=alpha, T_initial=T_initial, T_inf=T_inf, side=side),
     )
 
 
@@ -330,6 +398,7 @@ REFERENCES = {
     "erf-half-planes": Reference("erf-half-planes", "two half-planes in contact (erf)", _detect_erf),
     "plate-fixed-walls": Reference("plate-fixed-walls", "plate with all edges fixed (Fourier series)", _detect_plate),
     "poiseuille": Reference("poiseuille", "transient plane Poiseuille flow (Morris et al. 1997)", _detect_poiseuille),
+    "convective-slab": Reference("convective-slab", "slab cooled through h (Biot-number series)", _detect_biot),
 }
 
 

@@ -30,6 +30,7 @@ _S = ROOT / "tests" / "stability" / "scenes"
 CASES = [
     ("builtin/cavity", _B / "cavity.toml", ()),
     ("builtin/cavity-boussinesq", _B / "cavity.toml", ("flow.buoyancy=boussinesq",)),
+    ("builtin/cooling-slab", _B / "cooling-slab.toml", ()),
     ("builtin/demo", _B / "demo.toml", ()),
     ("builtin/heated-box", _B / "heated-box.toml", SETTLE),
     ("builtin/pipe", _B / "pipe.toml", SETTLE),

@@ -18,7 +18,7 @@ from psph.simulation import Simulation
 SCENES = Path(__file__).parent / "scenes"
 
 # Step pipelines (psph.pipeline.build_pipeline) of the two kinds of scene used here.
-CONDUCTION_ONLY = ["kick", "temperature", "conduction", "kick", "timestep"]
+CONDUCTION_ONLY = ["kick", "temperature", "wall_temperature", "conduction", "kick", "timestep"]
 FLOW_WITH_HEAT = [
     "kick",
     "drift",
@@ -28,6 +28,7 @@ FLOW_WITH_HEAT = [
     "temperature",
     "eos",
     "wall_pressure",
+    "wall_temperature",
     "momentum+conduction",
     "kick",
     "timestep",

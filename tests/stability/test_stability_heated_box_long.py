@@ -32,7 +32,7 @@ PLAIN = [
 ]
 AS_SHIPPED = ["particles.dx=0.05", "time.output_interval=50.0"]
 WITH_REFERENCE = (
-    FLOW_WITH_HEAT[:8] + ["hydrostatic_reference", "momentum+conduction", "hydrostatic_restore"] + FLOW_WITH_HEAT[-2:]
+    FLOW_WITH_HEAT[:9] + ["hydrostatic_reference", "momentum+conduction", "hydrostatic_restore"] + FLOW_WITH_HEAT[-2:]
 )
 
 
