@@ -102,6 +102,12 @@ class Simulation:
             self.outputs = restart.next_output
             self.pipeline.run(self.pipeline.setup, s)
             restarts.reimpose(restart, s, self.pipeline)
+            ledger = self.pipeline.ledger
+            saved = restart.heat_ledger
+            if ledger is not None and saved is not None and len(saved) == 2 * len(ledger.totals):
+                # the totals so far and the rates of the next half kick, once (the ranks' shares are summed)
+                k = len(ledger.totals)
+                ledger.totals[:], ledger.rates[:] = (saved[:k], saved[k:]) if comm.rank == 0 else (0.0, 0.0)
             self._check_limits()
 
     def _setup(self):
@@ -520,6 +526,10 @@ class SnapshotOutput(RunObserver):
     def output(self, sim, index, row, checkpoint):
         s = sim.state
         attrs = {restarts.LIMITS_ATTR: [s.limits[k] for k in timestep.LIMITS]}
+        ledger = sim.pipeline.ledger
+        if ledger is not None:
+            # the totals and the rates the next half kick integrates (a restart continues from them)
+            attrs[restarts.LEDGER_ATTR] = [row[c] for c in ledger.columns] + list(sim.comm.sum_array(ledger.rates))
         if checkpoint:
             attrs[restarts.CHECKPOINT_ATTR] = np.int32(1)
         self.writer.write(index, s.t, s.step, sim.snapshot_fields(), attrs)

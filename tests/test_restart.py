@@ -172,6 +172,23 @@ def test_restart_of_a_conduction_only_run(tmp_path):
     assert_same_final_state(full, part)
 
 
+def test_restart_continues_the_heat_ledger(tmp_path):
+    """A scene that books its heat (a convective wall) restarts bitwise, its ledger where it was."""
+    from psph.io import read_diagnostics
+
+    scene = "cooling-slab"
+    coarse = ["particles.dx=0.01", "time.end=72.0", "time.output_interval=36.0"]
+    full, part = tmp_path / "full", tmp_path / "part"
+    run(scene, full, coarse)
+    run(scene, part, coarse[:1] + ["time.end=36.0", "time.output_interval=36.0"])
+    run(scene, part, coarse, restart=True)
+    assert_same_final_state(full, part)
+    a, b = read_diagnostics(full / "diagnostics.csv"), read_diagnostics(part / "diagnostics.csv")
+    assert a["heat_in_left"][-1] < 0 and b["heat_in_left"][-1] == pytest.approx(a["heat_in_left"][-1], rel=1e-9)
+    stored = b["internal_energy"][-1] - b["internal_energy"][0]
+    assert stored == pytest.approx(b["heat_in_left"][-1], rel=1e-9)
+
+
 @pytest.mark.slow
 def test_restart_of_a_periodic_flow_crossing_the_seam(tmp_path):
     """The restored particles are wrapped and their images rebuilt exactly as in the running flow."""

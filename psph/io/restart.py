@@ -44,6 +44,8 @@ RESTORED_FIELDS = ("id", "kind", "x", "y", "vx", "vy", "m", "T", "U", "rho") + R
 # Group attribute with the run's time-step limits at that step (psph.timestep.LIMITS order):
 # they were computed mid-step, from values a snapshot does not keep, so a restart reuses them.
 LIMITS_ATTR = "dt_limits"
+# Group attribute with the heat ledger's totals and rates (psph.effects.heat_balance) of a scene that keeps one.
+LEDGER_ATTR = "heat_ledger"
 # Group attribute of a step written because the run was stopped between outputs.
 CHECKPOINT_ATTR = "checkpoint"
 # Scene keys a restart may change.
@@ -67,6 +69,7 @@ class RestartPoint:
     ranks: int
     limits: dict | None  # the time-step limits the run held at that step (None: recompute)
     checkpoint: bool = False  # a step written on a stop between outputs (no diagnostics row)
+    heat_ledger: tuple | None = None  # the heat ledger's totals and rates at that step (None: it keeps none)
 
     @property
     def diagnostics_rows(self) -> int:
@@ -115,6 +118,8 @@ def load_restart(out) -> RestartPoint:
             if saved is not None and len(saved) == len(LIMIT_NAMES):
                 limits = {k: float(v) for k, v in zip(LIMIT_NAMES, saved)}
             checkpoint = int(group.attrs.get(CHECKPOINT_ATTR, 0)) == 1
+            ledger = group.attrs.get(LEDGER_ATTR)
+            ledger = None if ledger is None else tuple(float(v) for v in ledger)
             scene_toml = _text(f.attrs.get("scene", ""))
             ranks = int(f.attrs.get("ranks", 1))
     except InputError:
@@ -124,7 +129,7 @@ def load_restart(out) -> RestartPoint:
     n = len(fields["id"])
     if any(len(v) != n for v in fields.values()) or not np.all(np.diff(fields["id"]) > 0):
         raise InputError(f"{path}: {step_name(index)} is inconsistent (field lengths or ids); cannot restart")
-    return RestartPoint(path, int(index), float(time), int(step), fields, scene_toml, ranks, limits, checkpoint)
+    return RestartPoint(path, int(index), float(time), int(step), fields, scene_toml, ranks, limits, checkpoint, ledger)
 
 
 def _text(value):
