@@ -71,7 +71,9 @@ class WallTemperature(Stage):
         self.eta2 = ETA2_OVER_H2 * layout.h * layout.h
         self.scratch = GrowingBuffers(3)
         self.work = np.zeros((4, 5))  # the fit's normal equations (psph.physics.thermal)
-        self.shift = np.zeros(len(layout.boundaries))
+        self.shift = np.zeros(len(layout.boundaries))  # flux, convective: one constant
+        self.factor = np.ones(len(layout.boundaries))  # mirror: the factor and the side it applies to
+        self.side = np.zeros(len(layout.boundaries))
 
     @classmethod
     def build(cls, ctx):
@@ -96,12 +98,22 @@ class WallTemperature(Stage):
         parts = []
         for b in self.imposed:
             rows = s.i0 + bound[which == b]
-            parts += [a[rows] for a in scratch]
+            excess = scratch[0][rows]
+            parts += [excess[excess > 0.0], excess[excess < 0.0], scratch[1][rows], scratch[2][rows]]
         sums = s.domain.comm.exact_sums(parts)
+        self.factor[:], self.side[:], self.shift[:] = 1.0, 0.0, 0.0
         for k, b in enumerate(self.imposed):
-            # the material gets -scale (excess - shift weight) from the boundary: make it the imposed heat
-            total_excess, total_weight, total_surface = sums[3 * k : 3 * k + 3]
-            if total_weight != 0.0:
+            positive, negative, total_weight, total_surface = sums[4 * k : 4 * k + 4]
+            if self.boundaries[b].thermal == MIRROR:
+                # the larger side moves towards the means until the two cancel
+                if positive + negative > 0.0:
+                    self.side[b], self.factor[b] = 1.0, -negative / positive
+                elif positive + negative < 0.0:
+                    self.side[b], self.factor[b] = -1.0, -positive / negative
+            elif total_weight != 0.0:
+                # the material gets -scale (excess - shift weight) from the boundary: make it the imposed heat
                 heat = self.imposed_heat(b, total_weight, total_surface)
-                self.shift[b] = (total_excess + heat / s.conduction_scale) / total_weight
-        thermal.shift_temperature(s.i0, s.i1, P["kind"], P["id"], self.table[0], self.shift, P["T"])
+                self.shift[b] = (positive + negative + heat / s.conduction_scale) / total_weight
+        ranges = self.table[0]
+        thermal.scale_deviations(s.i0, s.i1, P["kind"], P["id"], ranges, self.factor, self.side, scratch[:2], P["T"])
+        thermal.shift_temperature(s.i0, s.i1, P["kind"], P["id"], ranges, self.shift, P["T"])

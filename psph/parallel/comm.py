@@ -57,7 +57,7 @@ class Comm:
         of them): the same bits for any number of ranks and any order of the entries."""
         local = [np.ascontiguousarray(a, dtype=np.float64) for a in arrays]
         parts = [local] if self.size == 1 else self._timed(self.mpi.allgather, local)
-        return [math.fsum(float(v) for rank in parts for v in rank[k]) for k in range(len(local))]
+        return [math.fsum(np.concatenate([rank[k] for rank in parts]).tolist()) for k in range(len(local))]
 
     def max_array(self, values) -> np.ndarray:
         return -self.min_array(-np.asarray(values, dtype=np.float64))

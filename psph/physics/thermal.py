@@ -16,11 +16,13 @@ type decides is their temperature (psph.physics.boundary_types):
     adiabatic:  g = 0, T_w kept within the neighbours' range (no new extremum);
     flux:       g = -q / kappa;
     convective: g = -(h / kappa) (T_inf - a), a the surface temperature.
-Each boundary's total is then imposed by shifting all its particles by one constant: the heat the
-material gets from a boundary particle is -(sum w_j)(T_w - T_bar) (T_bar the weighted mean), and its
-sum over the boundary (a correctly rounded global sum, the same bits on any number of ranks) is made
-0 for an adiabatic boundary (no heat crosses, to round-off), q A for a flux one and h A (T_inf - T_s)
-for a convective one (T_s the mean of the particles' surface temperatures a). The adiabatic walls
+Each boundary's total is then imposed: the heat the material gets from a boundary particle is
+-(sum w_j)(T_w - T_bar) (T_bar the weighted mean of its neighbours), and its sum over the boundary (a
+correctly rounded global sum, the same bits on any number of ranks) is made 0 for an adiabatic
+boundary (no heat crosses, to round-off), by moving the particles on the side that has more of it
+towards their T_bar by one common factor (so every one stays within its neighbours' range and the
+maximum principle holds); q A for a flux one and h A (T_inf - T_s) for a convective one (T_s the
+mean of the particles' surface temperatures a), by shifting all its particles by one constant. The adiabatic walls
 keep the material's whole conduction stencil: the cut stencil of kappa = 0 walls was a first-order
 error (Nu 0.982 in the pure-conduction cavity at 30 cells).
 The boundary's particles have the conductivity of the material they face (psph.scene.layout).
@@ -237,6 +239,20 @@ def wall_temperature(i0, i1, nb, kp, eta2, table, fields, scratch):
     excess, weight, surface_T, work = scratch
     data = (eta2, ranges, codes, parameters, surfaces, kind, ids, x, y, T, kappa, n, excess, weight, surface_T, work)
     _wall_temperature(i0, i1, nb, kp, (x, y), data)
+
+
+@njit(cache=True)
+def scale_deviations(i0, i1, kind, ids, ranges, factor, side, scratch, T):
+    """Mirror boundaries: the particles of boundary b whose excess has the sign side[b] move towards their
+    neighbours' weighted mean, T = T_bar + factor[b] (T - T_bar) (0 <= factor <= 1: they stay between
+    the two, so within the neighbours' range); scratch = (excess, weight) of wall_temperature."""
+    excess, weight = scratch
+    for i in range(i0, i1):
+        if kind[i] != FLUID:
+            b = boundary_of(ids[i], ranges)
+            if b >= 0 and side[b] != 0.0 and excess[i] * side[b] > 0.0 and weight[i] != 0.0:
+                T_bar = T[i] - excess[i] / weight[i]
+                T[i] = T_bar + factor[b] * (T[i] - T_bar)
 
 
 @njit(cache=True)
