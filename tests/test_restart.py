@@ -162,27 +162,27 @@ def test_a_two_rank_run_restarts_on_one_rank(box, tmp_path):
     assert_same_final_state(base / "full", out)
 
 
-def test_restart_of_a_conduction_only_run(tmp_path):
-    scene = "solid-conduction"
-    coarse = ["particles.dx=0.01", "time.end=6.0", "time.output_interval=2.0"]
+def restarted_halfway(tmp_path, scene, coarse, first_part):
+    """An uninterrupted run and one stopped after `first_part` then restarted: the same final state."""
     full, part = tmp_path / "full", tmp_path / "part"
     run(scene, full, coarse)
-    run(scene, part, coarse[:1] + ["time.end=2.0", "time.output_interval=2.0"])
+    run(scene, part, coarse[:1] + first_part)
     run(scene, part, coarse, restart=True)
     assert_same_final_state(full, part)
+    return full, part
+
+
+def test_restart_of_a_conduction_only_run(tmp_path):
+    coarse = ["particles.dx=0.01", "time.end=6.0", "time.output_interval=2.0"]
+    restarted_halfway(tmp_path, "solid-conduction", coarse, ["time.end=2.0", "time.output_interval=2.0"])
 
 
 def test_restart_continues_the_heat_ledger(tmp_path):
     """A scene that books its heat (a convective wall) restarts bitwise, its ledger where it was."""
     from psph.io import read_diagnostics
 
-    scene = "cooling-slab"
     coarse = ["particles.dx=0.01", "time.end=72.0", "time.output_interval=36.0"]
-    full, part = tmp_path / "full", tmp_path / "part"
-    run(scene, full, coarse)
-    run(scene, part, coarse[:1] + ["time.end=36.0", "time.output_interval=36.0"])
-    run(scene, part, coarse, restart=True)
-    assert_same_final_state(full, part)
+    full, part = restarted_halfway(tmp_path, "cooling-slab", coarse, ["time.end=36.0", "time.output_interval=36.0"])
     a, b = read_diagnostics(full / "diagnostics.csv"), read_diagnostics(part / "diagnostics.csv")
     assert a["heat_in_left"][-1] < 0 and b["heat_in_left"][-1] == pytest.approx(a["heat_in_left"][-1], rel=1e-9)
     stored = b["internal_energy"][-1] - b["internal_energy"][0]
