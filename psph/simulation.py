@@ -64,7 +64,7 @@ class Simulation:
         kernel = KERNELS[scene["particles"]["kernel"]]
         support = SUPPORT * geo.h
         x0, y0, x1, y1 = geo.box
-        self.grid = Grid(x0, y0, x1, y1, support, periodic_x=geo.periodic_x)
+        self.grid = Grid(x0, y0, x1, y1, support, periodic_x=geo.periodic_x, periodic_y=geo.periodic_y)
         self.domain = Domain(comm, self.grid)
         # a fresh start builds only this rank's strip in full; a restart restores every particle first
         self.layout = build_layout(scene, select=self.domain.assign if restart is None else None)

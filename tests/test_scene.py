@@ -520,7 +520,12 @@ def test_layout_built_for_a_selection_equals_the_full_layout_there():
     [
         (["walls.right.type=adiabatic"], "walls.right.type", "must be 'periodic' too"),
         (["walls.left.type=fixed", "walls.left.T=20"], "walls.left.type", "must be 'periodic' too"),
-        (["walls.top.type=periodic"], "walls.top.type", "supported along x only"),
+        (["walls.top.type=periodic"], "walls.bottom.type", "must be 'periodic' too"),
+        (
+            ["walls.top.type=periodic", "walls.bottom.type=periodic", "domain.size=[1e-3, 3e-4]"],
+            "domain.size",
+            "3 kernel supports along y",
+        ),
         (["domain.size=[3e-4, 1e-3]"], "domain.size", "at least 3 kernel supports along x"),
         (["walls.left.type=periodc"], "walls.left.type", "periodic"),
         (

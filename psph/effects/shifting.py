@@ -36,9 +36,10 @@ class Shifting(Stage):
         h = layout.h
         kernel = KERNELS[scene["particles"]["kernel"]]
         w_dx = float(kernel_w(kernel, layout.dx / h, normalisation(kernel, 2, h)))
-        Lx, Ly = layout.extent  # no wall to keep off along a periodic x
-        x_range = (-math.inf, math.inf) if layout.periodic_x else (0.0, Lx)
-        return cls(coefficient(scene) * h * h, w_dx, stabilisers.MAX_SHIFT * layout.dx, x_range + (0.0, Ly))
+        region = ()  # no wall to keep off along a periodic axis
+        for length, periodic in zip(layout.extent, layout.periodic):
+            region += (-math.inf, math.inf) if periodic else (0.0, length)
+        return cls(coefficient(scene) * h * h, w_dx, stabilisers.MAX_SHIFT * layout.dx, region)
 
     def run(self, s):
         shifting = (self.coefficient, stabilisers.ANTI_CLUMPING, self.w_dx, self.max_shift, self.region)

@@ -12,6 +12,10 @@ seam is placed one period away from its owner, in the virtual column -1 or ncx, 
 kernels need to know nothing about periodicity; a particle that drifts across the seam is
 wrapped back into [x0, x0 + period) before it is sorted, and migrates like any other.
 
+A periodic y (Grid.periodic_y) needs no messages: a rank owns whole columns, so the rows across
+the y seam are its own (the pair walk sees them one period away, psph.sph.neighbours.wrapped_row);
+a particle that drifts across it is wrapped back into [y0, y0 + period_y) like one crossing x.
+
 Messages carry many fields as the columns of one float64 matrix; integer fields travel as
 their int64 bit patterns viewed as float64, so every value arrives bit for bit.
 """
@@ -181,7 +185,7 @@ class Domain:
         cx = np.empty(len(x), np.int64)
         cy = np.empty(len(x), np.int64)
         g = self.grid
-        cell_coordinates(x, y, g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy, cx, cy)
+        cell_coordinates(x, y, g.x0, g.y0, 1.0 / g.cell, 1.0 / g.cell_y, g.ncx, g.ncy, cx, cy)
         return cx, cy
 
     def assign(self, x, y) -> np.ndarray:
@@ -239,9 +243,13 @@ class Domain:
         n_src = len(owned)
         if self.periodic:
             wrap_periodic(owned["x"], g.x0, self.period)
+        if g.periodic_y:  # whole columns are rank-local: the y seam needs no messages (Grid)
+            wrap_periodic(owned["y"], g.y0, g.period_y)
         # cell keys of the owned particles, then of the arrivals after them
         key_cx, key_cy = self._keys.views(n_src)
-        cell_coordinates(owned["x"], owned["y"], g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy, key_cx, key_cy)
+        cell_coordinates(
+            owned["x"], owned["y"], g.x0, g.y0, 1.0 / g.cell, 1.0 / g.cell_y, g.ncx, g.ncy, key_cx, key_cy
+        )
         arrived = self._exchange_leavers(owned, key_cx, rebalancing)
         n_arr = 0 if arrived is None else len(arrived)
         (key_id,) = self._key_ids.views(n_src + n_arr)
@@ -303,14 +311,23 @@ class Domain:
         for part, column in ((slice(0, i0), lo - 1), (slice(i1, total), hi)):
             if part.stop > part.start:
                 cell_coordinates(
-                    P["x"][part], P["y"][part], g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy, nb_cx[part], nb_cy[part]
+                    P["x"][part],
+                    P["y"][part],
+                    g.x0,
+                    g.y0,
+                    1.0 / g.cell,
+                    1.0 / g.cell_y,
+                    g.ncx,
+                    g.ncy,
+                    nb_cx[part],
+                    nb_cy[part],
                 )
                 nb_cx[part] = column  # a halo is one column (virtual, -1 or ncx, across a periodic seam)
         col_lo = lo - 1 if self.left >= 0 else lo
         col_hi = hi + 1 if self.right >= 0 else hi
         (cell_start,) = self._local_start.views((col_hi - col_lo) * ncy + 1)
         cell_starts(nb_cx, nb_cy, col_lo, col_hi - col_lo, ncy, cell_start)
-        nb = (nb_cx, nb_cy, cell_start, col_lo, col_hi - col_lo, ncy)
+        nb = (nb_cx, nb_cy, cell_start, col_lo, col_hi - col_lo, ncy, g.period_y)
         return P, i0, i1, nb
 
     def _rows_of_store(self, owned: Particles, row: int) -> bool:

@@ -3,7 +3,8 @@
 Particles lie on a square lattice of spacing dx with the material region [0, nx dx] x [0, ny dx]
 (nx = round(Lx/dx)); walls are `layers` rows of the same lattice outside each closed side,
 the vertical walls owning the corners. With periodic left and right sides (walls.left.type =
-walls.right.type = "periodic") x has the period nx dx and there are no side walls. Ids are 0..N-1:
+walls.right.type = "periodic") x has the period nx dx and there are no side walls; likewise y
+(walls.bottom and walls.top, period ny dx). Ids are 0..N-1:
 material, then walls, then bodies.
 
 Every rank builds the same layout (it is cheap and deterministic), but only the particles it
@@ -37,6 +38,7 @@ class Geometry:
     ny: int
     n0: float  # lattice number density, mass = rho0 / n0
     periodic_x: bool = False  # x is periodic with period nx dx (no left and right walls)
+    periodic_y: bool = False  # y is periodic with period ny dx (no bottom and top walls)
 
     @property
     def extent(self) -> tuple:
@@ -45,17 +47,27 @@ class Geometry:
 
     @property
     def box(self) -> tuple:
-        """(x0, y0, x1, y1) including walls: the cell grid's box; along a periodic x, one period."""
+        """(x0, y0, x1, y1) including walls: the cell grid's box; along a periodic axis, one period."""
         pad = self.layers * self.dx
         xpad = 0.0 if self.periodic_x else pad
-        return (-xpad, -pad, self.nx * self.dx + xpad, self.ny * self.dx + pad)
+        ypad = 0.0 if self.periodic_y else pad
+        return (-xpad, -ypad, self.nx * self.dx + xpad, self.ny * self.dx + ypad)
 
     @property
     def bounds(self) -> tuple:
         """(x0, y0, x1, y1) a particle must stay in (leaving it is a blow-up): the box, open along a
-        periodic x (a particle crossing the seam is wrapped, not lost)."""
+        periodic axis (a particle crossing the seam is wrapped, not lost)."""
         x0, y0, x1, y1 = self.box
-        return (-math.inf, y0, math.inf, y1) if self.periodic_x else (x0, y0, x1, y1)
+        if self.periodic_x:
+            x0, x1 = -math.inf, math.inf
+        if self.periodic_y:
+            y0, y1 = -math.inf, math.inf
+        return (x0, y0, x1, y1)
+
+    @property
+    def periodic(self) -> tuple:
+        """Which axes are periodic, (x, y)."""
+        return (self.periodic_x, self.periodic_y)
 
 
 @dataclass
@@ -104,9 +116,18 @@ class Layout(Geometry):
 NO_WALL_PARTICLES = ("open", "periodic")
 
 
+# the pair of sides that closes each axis; 'periodic' on both makes that axis periodic
+PERIODIC_SIDES = {"x": ("left", "right"), "y": ("bottom", "top")}
+
+
+def periodic_axis(scene, axis: str) -> bool:
+    """Are both sides of `axis` periodic (the schema allows both or neither)?"""
+    return scene["walls"][PERIODIC_SIDES[axis][0]]["type"] == "periodic"
+
+
 def periodic_x(scene) -> bool:
-    """Are the left and right sides periodic (the schema allows both or neither)?"""
-    return scene["walls"]["left"]["type"] == "periodic"
+    """Are the left and right sides periodic?"""
+    return periodic_axis(scene, "x")
 
 
 def wall_layers(scene) -> int:
@@ -150,6 +171,7 @@ def geometry(scene) -> Geometry:
         max(1, int(round(Ly / dx))),
         lattice_number_density(kernel, p["h_over_dx"]) / dx**2,
         periodic_x(scene),
+        periodic_axis(scene, "y"),
     )
 
 
@@ -207,9 +229,9 @@ def _groups(scene, geo) -> list:
         if side in ("left", "right"):
             # corners only where the neighbouring horizontal wall exists
             ok = np.ones(wx.shape, bool)
-            if walls["bottom"]["type"] == "open":
+            if walls["bottom"]["type"] in NO_WALL_PARTICLES:
                 ok &= wy > 0
-            if walls["top"]["type"] == "open":
+            if walls["top"]["type"] in NO_WALL_PARTICLES:
                 ok &= wy < ny * dx
             wx, wy = wx[ok], wy[ok]
         fixed = spec["type"] == "fixed"
@@ -269,6 +291,7 @@ def build_layout(scene, select=None) -> Layout:
         geo.ny,
         geo.n0,
         geo.periodic_x,
+        geo.periodic_y,
         Particles(initial),
         counts,
         (T_lo, T_hi),

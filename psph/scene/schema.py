@@ -92,8 +92,9 @@ def wall_side(name):
         {
             "type": field(
                 "str",
-                "boundary type ('open' = no wall particles; 'periodic', left and right together: "
-                "x wraps around with period domain.size[0]; 'symmetry': a free-slip adiabatic wall, "
+                "boundary type ('open' = no wall particles; 'periodic', on both sides of an axis (left and "
+                "right: x, bottom and top: y): it wraps around with period domain.size along it; "
+                "'symmetry': a free-slip adiabatic wall, "
                 "no penetration without no-slip, a mirror plane of the flow)",
                 "adiabatic",
             ),
@@ -561,56 +562,50 @@ def _check_open_walls(scene):
             )
 
 
-PERIODIC_MIN_COLUMNS = 3  # kernel supports along a periodic x (the halo columns must be distinct)
+PERIODIC_MIN_COLUMNS = 3  # kernel supports along a periodic axis (the cells across its seam must be distinct)
 
 
 def _check_periodic(scene):
+    from psph.scene.layout import PERIODIC_SIDES
+    from psph.sph.kernels import SUPPORT
+
     walls = scene["walls"]
-    for side in ("bottom", "top"):
-        if walls[side]["type"] == "periodic":
+    p = scene["particles"]
+    dx = p["dx"]
+    support = SUPPORT * p["h_over_dx"] * dx
+    for k, (axis, (lo, hi)) in enumerate(PERIODIC_SIDES.items()):
+        periodic_lo, periodic_hi = (walls[s]["type"] == "periodic" for s in (lo, hi))
+        if periodic_lo != periodic_hi:
+            other, given = (hi, lo) if periodic_lo else (lo, hi)
             raise SceneError(
-                f"walls.{side}.type",
+                f"walls.{other}.type",
                 (
-                    "'periodic' is supported along x only (walls.left and walls.right together); "
-                    "use 'adiabatic', 'fixed' or 'open'"
+                    f"must be 'periodic' too: walls.{given} is periodic, and a periodic {axis} "
+                    f"needs both walls.{lo} and walls.{hi} periodic"
                 ),
             )
-    left, right = (walls[s]["type"] == "periodic" for s in ("left", "right"))
-    if left != right:
-        other = "right" if left else "left"
-        raise SceneError(
-            f"walls.{other}.type",
-            (
-                f"must be 'periodic' too: walls.{'left' if left else 'right'} is periodic, and a periodic x "
-                "needs both side walls periodic"
-            ),
-        )
-    if left:
-        from psph.sph.kernels import SUPPORT
-
-        p = scene["particles"]
-        dx = p["dx"]
-        period = max(1, round(scene["domain"]["size"][0] / dx)) * dx
-        support = SUPPORT * p["h_over_dx"] * dx
+        if not periodic_lo:
+            continue
+        period = max(1, round(scene["domain"]["size"][k] / dx)) * dx
         if period < PERIODIC_MIN_COLUMNS * support:
             raise SceneError(
                 "domain.size",
                 (
-                    f"a periodic x needs at least {PERIODIC_MIN_COLUMNS} kernel supports along x "
+                    f"a periodic {axis} needs at least {PERIODIC_MIN_COLUMNS} kernel supports along {axis} "
                     f"({PERIODIC_MIN_COLUMNS * support:g} m at dx = {dx:g} m, h/dx = {p['h_over_dx']:g}); "
                     "the period is "
-                    f"{period:g} m: make domain.size[0] larger or particles.dx smaller"
+                    f"{period:g} m: make domain.size[{k}] larger or particles.dx smaller"
                 ),
             )
         for i, body in enumerate(scene.get("bodies", [])):
-            (cx, _), R = body["center"], body["radius"]
-            if cx - R < 0.0 or cx + R > period:
+            c, R = body["center"][k], body["radius"]
+            if c - R < 0.0 or c + R > period:
                 raise SceneError(
                     f"bodies[{i}].center",
                     (
-                        f"the body (x from {cx - R:g} to {cx + R:g} m) crosses the periodic seam "
-                        f"at x = 0 = {period:g} m, "
-                        "which bodies cannot; move it inside [0, domain.size[0]]"
+                        f"the body ({axis} from {c - R:g} to {c + R:g} m) crosses the periodic seam "
+                        f"at {axis} = 0 = {period:g} m, "
+                        f"which bodies cannot; move it inside [0, domain.size[{k}]]"
                     ),
                 )
 

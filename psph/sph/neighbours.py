@@ -14,38 +14,51 @@ import numpy as np
 from numba import njit
 
 
-class Grid:
-    """Global cell grid: origin (x0, y0), square cells of side `cell`, ncx columns x ncy rows.
+def _periodic_cells(lo: float, hi: float, cell: float):
+    """(cells, cell size) along a periodic axis: the period hi - lo must be whole cells, so they are
+    widened (never narrowed: a cell stays >= the kernel support) to the largest size that divides it."""
+    n = max(1, int(np.floor((hi - lo) / cell)))
+    while n > 1 and (hi - lo) / n < cell:
+        n -= 1
+    return n, (hi - lo) / n
 
-    periodic_x: x is periodic with period x1 - x0, which must then be whole columns: the cells are
-    widened (never narrowed: a cell stays >= the kernel support) to the largest width that divides it.
+
+class Grid:
+    """Global cell grid: origin (x0, y0), cells of width `cell` and height `cell_y`, ncx columns x
+    ncy rows.
+
+    periodic_x / periodic_y: that axis is periodic with period x1 - x0 / y1 - y0, whole cells
+    (_periodic_cells). The other axes are covered by whole cells of the largest of those sizes (of the
+    support without a periodic axis), so cells are square unless two axes are periodic. Along x the
+    strips of ranks close into a ring (psph.parallel.domain); every rank holds whole columns, so a
+    periodic y needs no halo: the pair walk sees the rows across the y seam one period away
+    (wrapped_row).
     """
 
-    def __init__(self, x0: float, y0: float, x1: float, y1: float, cell: float, periodic_x: bool = False):
-        self.periodic_x = bool(periodic_x)
-        if self.periodic_x:
-            ncx = max(1, int(np.floor((x1 - x0) / cell)))
-            while ncx > 1 and (x1 - x0) / ncx < cell:
-                ncx -= 1
-            cell = (x1 - x0) / ncx
-        else:
-            ncx = max(1, int(np.ceil((x1 - x0) / cell)))
-            x1 = x0 + ncx * cell
-        self.x0, self.y0, self.cell = float(x0), float(y0), float(cell)
-        self.ncx = ncx
-        self.ncy = max(1, int(np.ceil((y1 - y0) / cell)))
-        self.x1 = float(x1)
-        self.y1 = self.y0 + self.ncy * cell
+    def __init__(self, x0, y0, x1, y1, cell: float, periodic_x: bool = False, periodic_y: bool = False):
+        self.periodic_x, self.periodic_y = bool(periodic_x), bool(periodic_y)
+        axes = [[float(x0), float(x1), self.periodic_x], [float(y0), float(y1), self.periodic_y]]
+        periodic = {k: _periodic_cells(lo, hi, cell) for k, (lo, hi, p) in enumerate(axes) if p}
+        other = max((size for _, size in periodic.values()), default=float(cell))
+        counts, sizes = [], []
+        for k, (lo, hi, p) in enumerate(axes):
+            n, size = periodic[k] if p else (max(1, int(np.ceil((hi - lo) / other))), other)
+            counts.append(n)
+            sizes.append(size)
+            axes[k][1] = hi if p else lo + n * size
+        (self.ncx, self.ncy), (self.cell, self.cell_y) = counts, sizes
+        (self.x0, self.x1, _), (self.y0, self.y1, _) = axes
         self.period = self.x1 - self.x0 if self.periodic_x else 0.0
+        self.period_y = self.y1 - self.y0 if self.periodic_y else 0.0
 
 
 @njit(cache=True)
-def cell_coordinates(x, y, x0, y0, inv_cell, ncx, ncy, cx, cy):
+def cell_coordinates(x, y, x0, y0, inv_cell, inv_cell_y, ncx, ncy, cx, cy):
     """Column and row of each particle, clipped to the grid (non-finite positions go to cell 0;
     the blow-up check reports them)."""
     for i in range(x.shape[0]):
         fx = (x[i] - x0) * inv_cell
-        fy = (y[i] - y0) * inv_cell
+        fy = (y[i] - y0) * inv_cell_y
         if not (np.isfinite(fx) and np.isfinite(fy)):
             cx[i] = 0
             cy[i] = 0
@@ -159,9 +172,10 @@ def neighbour_rows(row, ncy):
 def neighbour_segment(nb, i, s):
     """Index range [a, b) of the particles in column (column of i) - 1 + s, rows row-1..row+1.
 
-    nb = (cx, cy, cell_start, col_lo, ncols, ncy): the local cell list.
+    nb = (cx, cy, cell_start, col_lo, ncols, ncy, period_y): the local cell list (period_y = 0: y
+    is not periodic).
     """
-    cx, cy, cell_start, col_lo, ncols, ncy = nb
+    cx, cy, cell_start, col_lo, ncols, ncy, period_y = nb
     col = cx[i] - 1 + s - col_lo
     if col < 0 or col >= ncols:
         return 0, 0
@@ -179,7 +193,7 @@ def upper_segments(nb, i):
     smaller index and every one in the next column a larger one. (Cutting these ranges to the
     y-band of the support would halve the candidates but costs more than it saves.)
     """
-    cx, cy, cell_start, col_lo, ncols, ncy = nb
+    cx, cy, cell_start, col_lo, ncols, ncy, period_y = nb
     col = cx[i] - col_lo
     r0, r1 = neighbour_rows(cy[i], ncy)
     b1 = cell_start[col * ncy + r1 + 1]
@@ -195,8 +209,50 @@ def cell_list(x, y, cell: float):
     n = len(x)
     grid = Grid(float(np.min(x)), float(np.min(y)), float(np.max(x)), float(np.max(y)), cell)
     cx, cy = np.empty(n, np.int64), np.empty(n, np.int64)
-    cell_coordinates(x, y, grid.x0, grid.y0, 1.0 / grid.cell, grid.ncx, grid.ncy, cx, cy)
+    cell_coordinates(x, y, grid.x0, grid.y0, 1.0 / grid.cell, 1.0 / grid.cell_y, grid.ncx, grid.ncy, cx, cy)
     order = np.empty(n, np.int64)
     start = np.empty(grid.ncx * grid.ncy + 1, np.int64)
     sort_by_cell(cx, cy, np.arange(n, dtype=np.int64), 0, grid.ncx, grid.ncy, order, start)
-    return order, (cx[order], cy[order], start, 0, grid.ncx, grid.ncy)
+    return order, (cx[order], cy[order], start, 0, grid.ncx, grid.ncy, 0.0)
+
+
+# --- across a periodic y seam: the row on the other side, seen one period away ----------------------
+@njit(cache=True)
+def wrapped_row(row, ncy, period_y):
+    """The row across the y seam next to `row` and the shift of y_i that makes d = r_i - r_j the
+    displacement to its particles' images: row 0 sees row ncy-1 below it (y_i + period), row ncy-1
+    sees row 0 above it (y_i - period). (-1, 0.0) for any other row or without a periodic y (ncy >= 3,
+    so the wrapped row is never one of row-1..row+1)."""
+    if period_y > 0.0:
+        if row == 0:
+            return ncy - 1, period_y
+        if row == ncy - 1:
+            return 0, -period_y
+    return -1, 0.0
+
+
+@njit(cache=True)
+def wrapped_segment(nb, i, s):
+    """Index range [a, b) of the particles in column (column of i) - 1 + s, in the row across the
+    periodic y seam from i's row, and the shift of y_i (wrapped_row); (0, 0, 0.0) if there is none."""
+    cx, cy, cell_start, col_lo, ncols, ncy, period_y = nb
+    col = cx[i] - 1 + s - col_lo
+    row, shift = wrapped_row(cy[i], ncy, period_y)
+    if row < 0 or col < 0 or col >= ncols:
+        return 0, 0, 0.0
+    c = col * ncy + row
+    return cell_start[c], cell_start[c + 1], shift
+
+
+@njit(cache=True)
+def upper_wrapped_segments(nb, i):
+    """The candidates j > i of particle i across the periodic y seam, for pair loops that visit each
+    pair once: [a1, b1) in its own column (from row 0 only: row 0 lies before row ncy-1, so that pair
+    is visited from row 0) and [a2, b2) in the next column, with the shift of y_i.
+    Returns (a1, b1, a2, b2, shift)."""
+    _, shift = wrapped_row(nb[1][i], nb[5], nb[6])
+    a1, b1, _ = wrapped_segment(nb, i, 1)
+    if shift < 0.0:
+        a1, b1 = 0, 0
+    a2, b2, _ = wrapped_segment(nb, i, 2)
+    return a1, b1, a2, b2, shift

@@ -31,7 +31,7 @@ from numba import njit
 
 from psph.jit import specialise
 from psph.physics.fields import Fields
-from psph.sph.neighbours import neighbour_segment, upper_segments
+from psph.sph.neighbours import neighbour_segment, upper_segments, upper_wrapped_segments, wrapped_segment
 
 SUPPORT2 = 3  # index of support^2 in the kernel parameters kp = (kernel, h, sigma, support2)
 
@@ -56,8 +56,23 @@ def displacement2(ri, pos, j):
     return (dx, dy), dx * dx + dy * dy
 
 
+@pair_term
+def shifted_y2(ri, shift):
+    """r_i moved by `shift` along y: where r_j's image across a periodic y seam sees it."""
+    return ri[0], ri[1] + shift
+
+
 GEOMETRY = {
-    2: dict(POINT=point2, DISPLACEMENT=displacement2, UPPER=upper_segments, SEGMENT=neighbour_segment, SEGMENTS=3)
+    2: dict(
+        POINT=point2,
+        DISPLACEMENT=displacement2,
+        SHIFTED=shifted_y2,
+        UPPER=upper_segments,
+        UPPER_WRAPPED=upper_wrapped_segments,
+        SEGMENT=neighbour_segment,
+        WRAPPED=wrapped_segment,
+        SEGMENTS=3,
+    )
 }
 
 
@@ -109,23 +124,26 @@ def each_pair_once(i0, i1, nb, kernel_params, pos, data):
     support2 = kp[SUPPORT2]
     for i in range(0, i1):
         b1, a2, b2 = UPPER(nb, i)  # noqa: F821 (hooks: globals of each specialised copy)
+        w1, wb1, wa2, wb2, shift = UPPER_WRAPPED(nb, i)  # noqa: F821 (empty without a periodic y)
         owned = i >= i0
         active_i = owned and ACTIVE(i, data)  # noqa: F821
         ri = POINT(pos, i)  # noqa: F821
+        ri_wrapped = SHIFTED(ri, shift)  # noqa: F821
         li = LOAD(i, data)  # noqa: F821
         acc = START(i, owned, kp, data)  # noqa: F821
-        for s in range(2):
-            if s == 0:
+        for s in range(4):
+            # own column, next column, then the same two across the periodic y seam
+            if s == 0 or s == 2:
                 if not owned:  # a pair of two halo particles
                     continue
-                a, b = i + 1, b1
+                a, b, rs = (i + 1, b1, ri) if s == 0 else (w1, wb1, ri_wrapped)
             else:
-                a, b = a2, b2
+                a, b, rs = (a2, b2, ri) if s == 1 else (wa2, wb2, ri_wrapped)
             for j in range(a, b):
                 active_j = j < i1 and ACTIVE(j, data)  # noqa: F821
                 if not (active_i or active_j):
                     continue
-                d, r2 = DISPLACEMENT(ri, pos, j)  # noqa: F821
+                d, r2 = DISPLACEMENT(rs, pos, j)  # noqa: F821
                 if not r2 < support2:
                     continue
                 c = PAIR(li, j, d, r2, kp, data)  # noqa: F821
@@ -148,12 +166,17 @@ def gather(i0, i1, nb, kernel_params, pos, data):
         ri = POINT(pos, i)  # noqa: F821
         li = LOAD(i, data)  # noqa: F821
         acc = START(i, True, kp, data)  # noqa: F821
-        for s in range(SEGMENTS):  # noqa: F821
-            a, b = SEGMENT(nb, i, s)  # noqa: F821
+        for s in range(2 * SEGMENTS):  # noqa: F821 (then the rows across a periodic y seam, if any)
+            if s < SEGMENTS:  # noqa: F821
+                a, b = SEGMENT(nb, i, s)  # noqa: F821
+                rs = ri
+            else:
+                a, b, shift = WRAPPED(nb, i, s - SEGMENTS)  # noqa: F821
+                rs = SHIFTED(ri, shift)  # noqa: F821
             for j in range(a, b):
                 if j == i or not ACCEPTS(j, data):  # noqa: F821
                     continue
-                d, r2 = DISPLACEMENT(ri, pos, j)  # noqa: F821
+                d, r2 = DISPLACEMENT(rs, pos, j)  # noqa: F821
                 if not r2 < support2:
                     continue
                 acc = PAIR(acc, li, j, d, r2, kp, data)  # noqa: F821
