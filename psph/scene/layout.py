@@ -20,10 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from psph.particles import ALL_FIELDS, BODY, FLUID, SLIP_X, SLIP_Y, SYMMETRY_WALLS, WALL, Particles, dtype_of
+from psph.scene.velocity import velocity_field
 from psph.sph.kernels import KERNELS, SUPPORT, lattice_number_density
 
 # What the layout keeps of each selected particle; the rest of a particle follows from these.
-INITIAL_FIELDS = ("id", "kind", "x", "y", "T", "rho0", "mu", "cp", "kappa")
+INITIAL_FIELDS = ("id", "kind", "x", "y", "vx", "vy", "T", "rho0", "mu", "cp", "kappa")
 PROPERTIES = ("rho0", "mu", "cp", "kappa")
 
 
@@ -201,15 +202,18 @@ def _groups(scene, geo) -> list:
         keep &= r >= R
 
     def material(x, y):
-        # per-particle properties from regions (later regions win)
+        # per-particle properties and velocity from regions (later regions win)
         props = {k: np.full(x.shape, float(mat[k])) for k in PROPERTIES}
+        props["vx"], props["vy"] = velocity_field(scene, x, y)
         T = np.full(x.shape, T0)
         for region in scene["initial"].get("regions", []):
             mask = region_mask(region, x, y)
             T[mask] = region["T"]
-            for k in props:
+            for k in PROPERTIES:
                 if region.get(k) is not None:
                     props[k][mask] = region[k]
+            if region.get("velocity") is not None:
+                props["vx"][mask], props["vy"][mask] = region["velocity"]
         return T, props
 
     groups = [_Group(FLUID, xs[keep], ys[keep], material)]
@@ -267,7 +271,7 @@ def build_layout(scene, select=None) -> Layout:
         rows = np.arange(total)
     else:
         rows = np.asarray(select(np.concatenate([g.x for g in groups]), np.concatenate([g.y for g in groups])))
-    initial = {f: np.empty(len(rows), dtype_of(f)) for f in INITIAL_FIELDS}
+    initial = {f: np.zeros(len(rows), dtype_of(f)) for f in INITIAL_FIELDS}  # walls and bodies: v = 0
     initial["id"][:] = rows
     start = 0
     for g in groups:

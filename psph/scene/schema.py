@@ -63,6 +63,9 @@ REGION = table(
         "phase": field("number", "sinusoid phase", units="rad"),
         "side": field("str", "which side of the sinusoid is the region", choices=("below", "above")),
         "T": temperature("initial temperature inside the region"),
+        "velocity": field(
+            "vec2", "initial fluid velocity [vx, vy] inside the region (default: inherit)", units="m/s", optional=True
+        ),
         **REGION_OVERRIDES,
     },
     "initial-condition region, applied in order (later wins)",
@@ -74,6 +77,40 @@ REGION = table(
         "sinusoid": {"a": REQUIRED, "b": REQUIRED, "k": REQUIRED, "phase": 0.0, "side": REQUIRED},
     },
     type_="tables",
+)
+
+# Initial fluid velocity added to initial.velocity (psph.scene.velocity): a named analytic field or
+# one read from a file of points, never an evaluated expression.
+VELOCITY_FIELD = table(
+    {
+        "kind": field(
+            "str",
+            "initial velocity field added to initial.velocity: 'none'; 'taylor-green' vx = A sin(kx) cos(ky), "
+            "vy = -A cos(kx) sin(ky); 'shear-wave' vx = A sin(ky); 'file': nearest point of a CSV (columns x, "
+            "y, vx, vy) or of the fluid of a psph snapshots.h5",
+            "none",
+        ),
+        "amplitude": field("number", "velocity amplitude A", units="m/s"),
+        "wavelength": field(
+            "number",
+            "wavelength 2 pi / k (absent: taylor-green domain.size[0], shear-wave domain.size[1])",
+            units="m",
+            gt=0.0,
+            optional=True,
+        ),
+        "path": field(
+            "str", "file of points: .csv (header x,y,vx,vy) or .h5 (psph snapshots), relative to the working directory"
+        ),
+        "step": field("int", "snapshot index in an .h5 file (-1 = the last complete one)", -1),
+    },
+    "initial velocity field",
+    select="kind",
+    variants={
+        "none": {},
+        "taylor-green": {"amplitude": REQUIRED, "wavelength": None},
+        "shear-wave": {"amplitude": REQUIRED, "wavelength": None},
+        "file": {"path": REQUIRED, "step": -1},
+    },
 )
 
 # No kappa on a fixed-temperature boundary means a perfect reservoir: it holds its T at the
@@ -152,6 +189,8 @@ SCHEMA = table(
                     default_from="settle_time",
                     scale=0.05,
                 ),
+                "velocity": field("vec2", "background initial fluid velocity [vx, vy]", [0.0, 0.0], "m/s"),
+                "velocity_field": VELOCITY_FIELD,
                 "regions": REGION,
             },
             "initial condition",
@@ -642,6 +681,27 @@ def _check_stabilisers(scene):
             )
 
 
+def _check_initial_velocity(scene):
+    ini = scene["initial"]
+    spec = ini["velocity_field"]
+    moving = spec["kind"] != "none" or any(ini["velocity"]) or any(r.get("velocity") for r in ini["regions"])
+    if moving and ini["settle_time"] > 0:
+        raise SceneError(
+            "initial.settle_time",
+            "settling damps every velocity before t = 0, so an initial velocity would be lost; "
+            "set initial.settle_time = 0 or remove the initial velocity",
+        )
+    if moving and not scene["physics"]["motion"]:
+        raise SceneError(
+            "initial.velocity_field" if spec["kind"] != "none" else "initial.velocity",
+            "an initial velocity needs moving particles; set physics.motion = true or remove it",
+        )
+    if spec["kind"] == "file":
+        from psph.io.points import read_velocity_points
+
+        read_velocity_points(spec["path"], spec["step"])  # a bad file is reported before any rank starts
+
+
 CROSS_CHECKS = (
     _check_name,
     _check_dx,
@@ -650,6 +710,7 @@ CROSS_CHECKS = (
     _check_periodic,
     _check_density_band,
     _check_stabilisers,
+    _check_initial_velocity,
 )
 
 
