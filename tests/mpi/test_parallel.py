@@ -28,6 +28,7 @@ from psph.simulation import Simulation
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 PIPE = str(SCENES / "pipe-small.toml")
 SLOSH = str(SCENES / "slosh-small.toml")
+CHANNEL_Y = str(SCENES / "channel-y.toml")
 COMPARED = ("x", "y", "vx", "vy", "T", "p", "rho", "U", "m", "kind")
 # the Poiseuille scene pushed ten times harder: the fluid moves most of a period, across the seam
 PERIODIC_FAST = (
@@ -117,8 +118,10 @@ def owned_counts(sim):
         ("demo", ["time.end=3.0", "time.output_interval=0.5"]),  # moving, heated: ~310 steps
         ("solid-conduction", ["time.end=20.0", "time.output_interval=2.0"]),  # conduction only: ~250 steps
         ("poiseuille", list(PERIODIC_FAST)),  # periodic x: ~1 400 steps
+        (CHANNEL_Y, list(PERIODIC_FAST[:2]) + ["physics.gravity=[0.0, 2e-3]"] + list(PERIODIC_FAST[3:])),  # periodic y
+        ("taylor-green", ["particles.dx=0.0625", "time.end=0.3", "time.output_interval=0.05"]),  # doubly periodic
     ],
-    ids=["demo", "solid-conduction", "poiseuille"],
+    ids=["demo", "solid-conduction", "poiseuille", "channel-y", "taylor-green"],
 )
 def test_snapshots_bitwise_equal_on_one_and_two_ranks(scene, shared_dir, rank_dir):
     ref, par, diffs = one_vs_two_ranks(scene, shared_dir, rank_dir)

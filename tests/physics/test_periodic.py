@@ -1,11 +1,13 @@
 """Periodic x (walls.left/right.type = "periodic"): halo images one period away, wrapping at the
 seam, and the Poiseuille scene that needs them (psph.parallel.domain, psph.scene.layout)."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from psph.parallel import Comm
-from psph.particles import FLUID
+from psph.particles import FLUID, WALL
 from psph.effects.density import Density
 from psph.effects.neighbours import Neighbours
 from psph.scene import load_scene
@@ -108,3 +110,58 @@ def test_particles_cross_the_seam(tmp_path):
     assert travelled.max() < L  # less than one period: (x(t) - x(0)) mod L is the distance
     moved = np.mod(end["x"] - start["x"], L)
     assert np.abs(moved - travelled).max() < 0.03 * travelled.max(), np.abs(moved - travelled).max() / travelled.max()
+
+
+# --------------------------------------------------------------------------- periodic y
+CHANNEL_Y = str(Path(__file__).resolve().parents[1] / "scenes" / "channel-y.toml")
+DOUBLY = ("walls.bottom.type=periodic", "walls.top.type=periodic")
+
+
+def test_periodic_grid_rows_divide_both_periods():
+    """With x and y periodic each axis gets its own whole cells; with one periodic axis the other takes
+    that axis' (widened) cell size, so cells stay square as before."""
+    g = Grid(0.0, 0.0, 1.0, 0.7, 0.13, periodic_x=True, periodic_y=True)
+    assert g.ncx * g.cell == pytest.approx(1.0, rel=1e-14) and g.ncy * g.cell_y == pytest.approx(0.7, rel=1e-14)
+    assert min(g.cell, g.cell_y) >= 0.13 and 0.7 / (g.ncy + 1) < 0.13
+    assert (g.period, g.period_y) == (1.0, 0.7)
+    only_y = Grid(-0.1, 0.0, 1.1, 1.0, 0.3, periodic_y=True)
+    assert only_y.cell == only_y.cell_y == pytest.approx(1.0 / 3) and only_y.x1 == pytest.approx(-0.1 + 4 / 3)
+    assert only_y.period == 0.0
+
+
+def test_doubly_periodic_lattice_has_no_seam():
+    """Both axes periodic: every fluid particle has the same number density (the rows across the y seam
+    stand in for the missing bottom and top walls, the columns across x for the side walls), and shifting
+    the lattice by (0.37, 0.61) periods (wrapped back by the next neighbour search) changes no n."""
+    sim = Simulation(load_scene("poiseuille", list(DOUBLY)), Comm())
+    before = fluid(sim, "x", "y", "n")
+    assert len(before["id"]) == 400 and sim.layout.count(WALL) == 0  # no wall particles at all
+    assert np.ptp(before["n"]) <= 1e-13 * before["n"].mean()
+    s = sim.state
+    s.P["x"][s.i0 : s.i1] += 0.37 * L
+    s.P["y"][s.i0 : s.i1] -= 0.61 * L
+    for stage in (Neighbours(), Density()):
+        stage.run(s)
+    after = fluid(sim, "x", "y", "n")
+    assert after["y"].min() >= 0.0 and after["y"].max() < L
+    np.testing.assert_allclose(after["n"], before["n"], rtol=1e-12)
+
+
+def test_channel_along_y_matches_the_series_and_the_x_channel(tmp_path):
+    """The Poiseuille channel turned a quarter (plates at x = 0 and L, periodic along y, pushed along y):
+    vy(x) follows the series solution as the x-periodic channel's vx(y) does, and the two runs agree
+    particle for particle to round-off (the same operator, summed in another order)."""
+    turned = Simulation(load_scene(CHANNEL_Y, ["time.end=0.3"]), Comm())
+    turned.run()
+    plain = Simulation(load_scene("poiseuille", ["time.end=0.3"]), Comm())
+    plain.run()
+    a, b = fluid(turned, "x", "y", "vx", "vy"), fluid(plain, "x", "y", "vx", "vy")
+    u0 = 2e-4 * L**2 / (8 * NU)
+    exact = poiseuille_transient(a["x"], turned.state.t, L, 2e-4, NU)
+    assert np.abs(a["vy"] - exact).max() < 0.007 * u0
+    assert np.abs(a["vx"]).max() < 3e-3 * u0
+    # match the particles by position: the turned run's (x, y) is the plain run's (y, x)
+    key_a = np.lexsort((np.floor(a["y"] / 5e-5), np.floor(a["x"] / 5e-5)))
+    key_b = np.lexsort((np.floor(b["x"] / 5e-5), np.floor(b["y"] / 5e-5)))
+    np.testing.assert_allclose(a["vy"][key_a], b["vx"][key_b], rtol=0, atol=1e-9 * u0)
+    assert turned.wall_reflections() == 0
