@@ -62,7 +62,7 @@ def _read_csv(path):
             values[k] = [float(row[c]) for c in cols]
         except (ValueError, IndexError):
             raise SceneError(
-                f"{FIELD}.path", f"{path}: line {k + 2} is not {len(header)} numbers; fix or remove it"
+                f"{FIELD}.path", f"{path}: data row {k + 1} is not {len(header)} numbers; fix or remove it"
             ) from None
     return tuple(values[:, c].copy() for c in range(4))
 

@@ -1,4 +1,5 @@
-"""Cavity measures from a snapshot (`python -m psph measure OUT nusselt|velocity|all`).
+"""Cavity measures from a snapshot (`python -m psph measure OUT nusselt|velocity|all`; `decay` is
+psph.studies.decay).
 
 Nusselt number at a heated wall, by the flux method: the heat that flows between the wall's
 particles and the fluid is computed with the solver's own conduction pair term (psph.physics.
@@ -539,6 +540,15 @@ def run_measure(args, comm) -> int:
     if comm.rank != 0:
         return 0
     rows = []
+    if args.quantity == "decay":
+        from psph.studies.decay import format_decay, decay
+
+        rows = [decay(out) for out in args.out]
+        print(format_decay(rows))
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump(rows, f, indent=2, default=float)
+        return 0
     for out in args.out:
         if args.history:
             hist = history(out, args.quantity)
