@@ -1,0 +1,44 @@
+"""Decay of velocity modes in a doubly periodic box (the taylor-green scene, psph.studies.decay): the
+Taylor-Green vortex's amplitude decays as exp(-2 nu k^2 t), a shear wave's as exp(-nu k^2 t)
+(nu = 0.01 m^2/s, k = 2 pi / 1 m: 0.790 and 0.395 1/s). Measured rates in docs/TAYLOR-GREEN.md."""
+
+import pytest
+
+from psph.parallel import Comm
+from psph.scene import load_scene
+from psph.simulation import Simulation
+from psph.studies.decay import decay
+
+
+def decay_of(tmp_path, overrides):
+    Simulation(load_scene("taylor-green", overrides), Comm(), out_dir=str(tmp_path)).run()
+    return decay(str(tmp_path))
+
+
+def test_shear_wave_decays_at_nu_k2(tmp_path):
+    """16 x 16, no stabiliser (the rows slide past each other, the lattice stays a lattice):
+    measured -1.9 %, the lattice Laplacian's error at k dx = 2 pi / 16."""
+    m = decay_of(
+        tmp_path,
+        ["particles.dx=0.0625", "initial.velocity_field.kind=shear-wave", "stabilisers.shifting=0", "time.end=1.0"],
+    )
+    assert m["exact_rate"] == pytest.approx(0.3947842, rel=1e-6)
+    assert abs(m["err_rate"]) < 0.03, m
+    assert m["err_amplitude"] < 0.01, m
+
+
+def test_taylor_green_vortex_decays_at_2_nu_k2_coarse(tmp_path):
+    """32 x 32 to t = 0.6 s with the scene's shifting (A = 0.1): measured -1.9 %; with the viscosity
+    5 % low or high the same run measures -5.6 % and +3.3 % of this rate, outside the 3 % allowed."""
+    m = decay_of(tmp_path, ["time.end=0.6", "time.output_interval=0.05"])
+    assert m["exact_rate"] == pytest.approx(0.7895684, rel=1e-6)
+    assert abs(m["err_rate"]) < 0.03, m
+    assert m["err_amplitude"] < 0.02, m
+
+
+@pytest.mark.slow
+def test_taylor_green_vortex_decay_rate_within_2_percent_at_64(tmp_path):
+    """64 x 64 to t = 2 s (about 12 000 steps of 4 096 particles): the rate within 2 %."""
+    m = decay_of(tmp_path, ["particles.dx=0.015625"])
+    assert abs(m["err_rate"]) < 0.02, m
+    assert m["err_amplitude"] < 0.02, m
