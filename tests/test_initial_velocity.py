@@ -58,7 +58,10 @@ def test_field_from_a_csv_and_from_a_snapshot(tmp_path):
     run's snapshot starts with that run's last fluid velocities."""
     P, fl = initial("taylor-green", TG16)
     csv = tmp_path / "v.csv"
-    rows = "\n".join(f"{float(a)!r},{float(b)!r},{float(c)!r},{float(d)!r},1" for a, b, c, d in zip(P["y"], P["x"], -P["vy"], P["vx"]))
+    rows = "\n".join(
+        f"{float(a)!r},{float(b)!r},{float(c)!r},{float(d)!r},1"
+        for a, b, c, d in zip(P["y"], P["x"], -P["vy"], P["vx"])
+    )
     csv.write_text("# the vortex turned a quarter\ny,x,vy,vx,extra\n" + rows + "\n")
     Q, _ = initial("taylor-green", TG16 + [f'initial.velocity_field={{kind = "file", path = "{csv}"}}'])
     # the file holds (y, x, -vy, vx) under the names (x, y, vx, vy): a field turned a quarter

@@ -247,9 +247,7 @@ class Domain:
             wrap_periodic(owned["y"], g.y0, g.period_y)
         # cell keys of the owned particles, then of the arrivals after them
         key_cx, key_cy = self._keys.views(n_src)
-        cell_coordinates(
-            owned["x"], owned["y"], g.x0, g.y0, 1.0 / g.cell, 1.0 / g.cell_y, g.ncx, g.ncy, key_cx, key_cy
-        )
+        cell_coordinates(owned["x"], owned["y"], g.x0, g.y0, 1.0 / g.cell, 1.0 / g.cell_y, g.ncx, g.ncy, key_cx, key_cy)
         arrived = self._exchange_leavers(owned, key_cx, rebalancing)
         n_arr = 0 if arrived is None else len(arrived)
         (key_id,) = self._key_ids.views(n_src + n_arr)

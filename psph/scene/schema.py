@@ -762,6 +762,10 @@ def validate(raw: dict) -> dict:
     return scene
 
 
+def _variant_default(value) -> str:
+    return "required" if value is REQUIRED else "optional" if value is None else str(value)
+
+
 def reference(spec=SCHEMA, path=""):
     """Yield (key path, type, default as TOML / 'required' / 'optional', units, doc) per key, for docs."""
     for key, fspec in spec["fields"].items():
@@ -778,5 +782,5 @@ def reference(spec=SCHEMA, path=""):
         if "variants" in spec and key != spec["select"]:
             users = [c for c, keys in spec["variants"].items() if key in keys]
             if users:
-                default = ", ".join(f"{c}: {spec['variants'][c][key]}".replace(REQUIRED, "required") for c in users)
+                default = ", ".join(f"{c}: {_variant_default(spec['variants'][c][key])}" for c in users)
         yield full, fspec["type"], default, fspec.get("units", ""), fspec["doc"]
