@@ -43,13 +43,19 @@ def test_periodic_lattice_has_no_seam():
     for row in np.unique(np.round(before["y"] / 5e-5, 6)):
         n_row = before["n"][np.isclose(before["y"] / 5e-5, row)]
         assert np.ptp(n_row) <= 1e-13 * n_row.mean()
-    s = sim.state
-    s.P["x"][s.i0 : s.i1] += 0.37 * L  # unwrapped: Neighbours must wrap them back
-    for stage in (Neighbours(), Density()):
-        stage.run(s)
-    after = fluid(sim, "x", "y", "n")
+    after = shifted_lattice(sim, 0.37 * L, 0.0)
     assert after["x"].min() >= 0.0 and after["x"].max() < L
     np.testing.assert_allclose(after["n"], before["n"], rtol=1e-12)
+
+
+def shifted_lattice(sim, sx, sy):
+    """Every particle moved by (sx, sy), unwrapped (Neighbours must wrap them back), and n found again."""
+    s = sim.state
+    s.P["x"][s.i0 : s.i1] += sx
+    s.P["y"][s.i0 : s.i1] += sy
+    for stage in (Neighbours(), Density()):
+        stage.run(s)
+    return fluid(sim, "x", "y", "n")
 
 
 def test_poiseuille_profile_from_rest_to_steady(tmp_path):
@@ -137,12 +143,7 @@ def test_doubly_periodic_lattice_has_no_seam():
     before = fluid(sim, "x", "y", "n")
     assert len(before["id"]) == 400 and sim.layout.count(WALL) == 0  # no wall particles at all
     assert np.ptp(before["n"]) <= 1e-13 * before["n"].mean()
-    s = sim.state
-    s.P["x"][s.i0 : s.i1] += 0.37 * L
-    s.P["y"][s.i0 : s.i1] -= 0.61 * L
-    for stage in (Neighbours(), Density()):
-        stage.run(s)
-    after = fluid(sim, "x", "y", "n")
+    after = shifted_lattice(sim, 0.37 * L, -0.61 * L)
     assert after["y"].min() >= 0.0 and after["y"].max() < L
     np.testing.assert_allclose(after["n"], before["n"], rtol=1e-12)
 
