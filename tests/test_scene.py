@@ -263,6 +263,7 @@ def test_regions_validated_structure():
         "lower": [0.0, 0.0],
         "upper": [1.0, 0.5],
         "T": 70.0,
+        "velocity": None,
         "rho0": None,
         "mu": None,
         "cp": None,
@@ -300,7 +301,14 @@ def test_defaults_filled_and_numbers_are_floats():
     assert s["domain"]["size"] == [1.0, 1.0] and all(type(v) is float for v in s["domain"]["size"])
     assert s["particles"] == {"dx": 0.02, "h_over_dx": 1.3, "kernel": "cubic", "density": "summation"}
     assert s["material"] == {"rho0": 1000.0, "mu": 0.001, "cp": 4181.0, "kappa": 50.0}
-    assert s["initial"] == {"T": 60.0, "settle_time": 0.0, "settle_tau": 0.0, "regions": []}
+    assert s["initial"] == {
+        "T": 60.0,
+        "settle_time": 0.0,
+        "settle_tau": 0.0,
+        "velocity": [0.0, 0.0],
+        "velocity_field": {"kind": "none"},
+        "regions": [],
+    }
     assert s["walls"]["layers"] == 0 and type(s["walls"]["layers"]) is int
     assert s["walls"]["left"] == {"type": "adiabatic", "kappa": None}
     assert s["bodies"] == []
