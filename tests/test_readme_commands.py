@@ -43,6 +43,8 @@ COVERED_ELSEWHERE = {
     "./run test": ".ci/run runs exactly this command: it is the run this test is part of",
     "./run mutants": "tests/test_mutants.py runs ./run mutants on one mutant",
     "python -m psph plan ": "tests/test_plan.py runs each README plan line with a smaller ladder",
+    "python -m psph taylor-green ": "tests/physics/test_taylor_green.py runs it and the measure of its output",
+    "python -m psph measure out/taylor-green ": "tests/physics/test_taylor_green.py, after the run it measures",
 }
 
 

@@ -2,6 +2,10 @@
 Taylor-Green vortex's amplitude decays as exp(-2 nu k^2 t), a shear wave's as exp(-nu k^2 t)
 (nu = 0.01 m^2/s, k = 2 pi / 1 m: 0.790 and 0.395 1/s). Measured rates in docs/TAYLOR-GREEN.md."""
 
+import shlex
+import subprocess
+import sys
+
 import pytest
 
 from psph.parallel import Comm
@@ -42,3 +46,23 @@ def test_taylor_green_vortex_decay_rate_within_2_percent_at_64(tmp_path):
     m = decay_of(tmp_path, ["particles.dx=0.015625"])
     assert abs(m["err_rate"]) < 0.02, m
     assert m["err_amplitude"] < 0.02, m
+
+
+def test_readme_taylor_green_lines(tmp_path):
+    """The README's run and measure lines, as shown but into tmp_path and to t = 0.3 s: the measure prints
+    the rate against 2 nu k^2."""
+    from tests.test_readme_commands import readme_commands
+
+    lines = [
+        c for c in readme_commands() if c.startswith(("python -m psph taylor-green", "python -m psph measure out/"))
+    ]
+    assert len(lines) == 2, lines
+    out = str(tmp_path / "taylor-green")
+    for line in lines:
+        argv = [out if a == "out/taylor-green" else a for a in shlex.split(line)[3:]]
+        extra = ["--end-time", "0.3", "--no-progress"] if argv[0] == "taylor-green" else []
+        proc = subprocess.run(
+            [sys.executable, "-m", "psph", *argv, *extra], capture_output=True, text=True, timeout=600
+        )
+        assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "taylor-green" in proc.stdout and "0.789568" in proc.stdout, proc.stdout
