@@ -13,6 +13,10 @@ gather           each owned `active` particle sums over all its neighbours j != 
                  `skip` runs on the owned particles that are not active; the loop returns the
                  `reduce` of what `finish` returns (a largest shift, a pair count).
 
+Across a periodic y seam (psph.sph.neighbours.wrapped_row) both loops also walk the row on the other
+side of the seam, with r_i shifted by one period (SHIFTED), so d is the displacement to the image of j:
+the same rules, each pair still once. Without a periodic y those segments are empty.
+
 A pass is made from njit hook functions (the term's pair function and its per-particle set-up and
 finish) by pair_loop, which compiles a copy of the loop with the hooks in its globals
 (psph.jit.specialise): Numba inlines them as it would in a hand-written loop. Each copy is compiled
