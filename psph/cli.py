@@ -412,9 +412,11 @@ def cmd_check(args, comm):
             f"material region {lay.extent[0]:.6g} m x {lay.extent[1]:.6g} m, dx = {lay.dx:.6g} m, "
             f"h = {lay.h:.6g} m, wall layers = {lay.layers}"
         )
+        g = sim.grid
         if lay.periodic_x:
-            g = sim.grid
             print(f"periodic in x: period {g.period:.6g} m = {g.ncx} cell columns of {g.cell:.6g} m")
+        if lay.periodic_y:
+            print(f"periodic in y: period {g.period_y:.6g} m = {g.ncy} cell rows of {g.cell_y:.6g} m")
         print("# physics")
         ph = sim.physics
         print(
