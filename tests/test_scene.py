@@ -263,6 +263,7 @@ def test_regions_validated_structure():
         "lower": [0.0, 0.0],
         "upper": [1.0, 0.5],
         "T": 70.0,
+        "velocity": None,
         "rho0": None,
         "mu": None,
         "cp": None,
@@ -301,7 +302,14 @@ def test_defaults_filled_and_numbers_are_floats():
     assert s["domain"]["size"] == [1.0, 1.0] and all(type(v) is float for v in s["domain"]["size"])
     assert s["particles"] == {"dx": 0.02, "h_over_dx": 1.3, "kernel": "cubic", "density": "summation"}
     assert s["material"] == {"rho0": 1000.0, "mu": 0.001, "cp": 4181.0, "kappa": 50.0}
-    assert s["initial"] == {"T": 60.0, "settle_time": 0.0, "settle_tau": 0.0, "regions": []}
+    assert s["initial"] == {
+        "T": 60.0,
+        "settle_time": 0.0,
+        "settle_tau": 0.0,
+        "velocity": [0.0, 0.0],
+        "velocity_field": {"kind": "none"},
+        "regions": [],
+    }
     assert s["walls"]["layers"] == 0 and type(s["walls"]["layers"]) is int
     assert s["walls"]["left"] == {"type": "adiabatic", "kappa": None}
     assert s["bodies"] == []
@@ -521,7 +529,12 @@ def test_layout_built_for_a_selection_equals_the_full_layout_there():
     [
         (["walls.right.type=adiabatic"], "walls.right.type", "must be 'periodic' too"),
         (["walls.left.type=fixed", "walls.left.T=20"], "walls.left.type", "must be 'periodic' too"),
-        (["walls.top.type=periodic"], "walls.top.type", "supported along x only"),
+        (["walls.top.type=periodic"], "walls.bottom.type", "must be 'periodic' too"),
+        (
+            ["walls.top.type=periodic", "walls.bottom.type=periodic", "domain.size=[1e-3, 3e-4]"],
+            "domain.size",
+            "3 kernel supports along y",
+        ),
         (["domain.size=[3e-4, 1e-3]"], "domain.size", "at least 3 kernel supports along x"),
         (["walls.left.type=periodc"], "walls.left.type", "periodic"),
         (

@@ -3,7 +3,8 @@
 Particles lie on a square lattice of spacing dx with the material region [0, nx dx] x [0, ny dx]
 (nx = round(Lx/dx)); walls are `layers` rows of the same lattice outside each closed side,
 the vertical walls owning the corners. With periodic left and right sides (walls.left.type =
-walls.right.type = "periodic") x has the period nx dx and there are no side walls. Ids are 0..N-1:
+walls.right.type = "periodic") x has the period nx dx and there are no side walls; likewise y
+(walls.bottom and walls.top, period ny dx). Ids are 0..N-1:
 material, then walls, then bodies.
 
 Every rank builds the same layout (it is cheap and deterministic), but only the particles it
@@ -21,10 +22,11 @@ import numpy as np
 from psph.particles import ALL_FIELDS, BODY, FLUID, SLIP_X, SLIP_Y, SYMMETRY_WALLS, WALL, Particles, dtype_of
 from psph.physics import boundary_types
 from psph.physics.boundary_types import fixed
+from psph.scene.velocity import velocity_field
 from psph.sph.kernels import KERNELS, SUPPORT, lattice_number_density
 
 # What the layout keeps of each selected particle; the rest of a particle follows from these.
-INITIAL_FIELDS = ("id", "kind", "x", "y", "T", "rho0", "mu", "cp", "kappa", "q_volume")
+INITIAL_FIELDS = ("id", "kind", "x", "y", "vx", "vy", "T", "rho0", "mu", "cp", "kappa", "q_volume")
 PROPERTIES = ("rho0", "mu", "cp", "kappa")
 PLANE, CIRCLE = 0, 1  # surface geometry of a boundary: (PLANE, nx, ny, px, py), (CIRCLE, cx, cy, R, 0)
 
@@ -55,6 +57,7 @@ class Geometry:
     ny: int
     n0: float  # lattice number density, mass = rho0 / n0
     periodic_x: bool = False  # x is periodic with period nx dx (no left and right walls)
+    periodic_y: bool = False  # y is periodic with period ny dx (no bottom and top walls)
 
     @property
     def extent(self) -> tuple:
@@ -63,17 +66,27 @@ class Geometry:
 
     @property
     def box(self) -> tuple:
-        """(x0, y0, x1, y1) including walls: the cell grid's box; along a periodic x, one period."""
+        """(x0, y0, x1, y1) including walls: the cell grid's box; along a periodic axis, one period."""
         pad = self.layers * self.dx
         xpad = 0.0 if self.periodic_x else pad
-        return (-xpad, -pad, self.nx * self.dx + xpad, self.ny * self.dx + pad)
+        ypad = 0.0 if self.periodic_y else pad
+        return (-xpad, -ypad, self.nx * self.dx + xpad, self.ny * self.dx + ypad)
 
     @property
     def bounds(self) -> tuple:
         """(x0, y0, x1, y1) a particle must stay in (leaving it is a blow-up): the box, open along a
-        periodic x (a particle crossing the seam is wrapped, not lost)."""
+        periodic axis (a particle crossing the seam is wrapped, not lost)."""
         x0, y0, x1, y1 = self.box
-        return (-math.inf, y0, math.inf, y1) if self.periodic_x else (x0, y0, x1, y1)
+        if self.periodic_x:
+            x0, x1 = -math.inf, math.inf
+        if self.periodic_y:
+            y0, y1 = -math.inf, math.inf
+        return (x0, y0, x1, y1)
+
+    @property
+    def periodic(self) -> tuple:
+        """Which axes are periodic, (x, y)."""
+        return (self.periodic_x, self.periodic_y)
 
 
 @dataclass
@@ -124,9 +137,18 @@ class Layout(Geometry):
 NO_WALL_PARTICLES = tuple(name for name, t in boundary_types.REGISTRY.items() if not t.PARTICLES)
 
 
+# the pair of sides that closes each axis; 'periodic' on both makes that axis periodic
+PERIODIC_SIDES = {"x": ("left", "right"), "y": ("bottom", "top")}
+
+
+def periodic_axis(scene, axis: str) -> bool:
+    """Are both sides of `axis` periodic (the schema allows both or neither)?"""
+    return scene["walls"][PERIODIC_SIDES[axis][0]]["type"] == "periodic"
+
+
 def periodic_x(scene) -> bool:
-    """Are the left and right sides periodic (the schema allows both or neither)?"""
-    return scene["walls"]["left"]["type"] == "periodic"
+    """Are the left and right sides periodic?"""
+    return periodic_axis(scene, "x")
 
 
 def wall_layers(scene) -> int:
@@ -170,6 +192,7 @@ def geometry(scene) -> Geometry:
         max(1, int(round(Ly / dx))),
         lattice_number_density(kernel, p["h_over_dx"]) / dx**2,
         periodic_x(scene),
+        periodic_axis(scene, "y"),
     )
 
 
@@ -229,16 +252,19 @@ def _groups(scene, geo) -> list:
         keep &= r >= R
 
     def material(x, y):
-        # per-particle properties from regions (later regions win)
+        # per-particle properties and velocity from regions (later regions win)
         props = {k: np.full(x.shape, float(mat[k])) for k in PROPERTIES}
         props["q_volume"] = np.zeros(x.shape)
+        props["vx"], props["vy"] = velocity_field(scene, x, y)
         T = np.full(x.shape, T0)
         for region in scene["initial"].get("regions", []):
             mask = region_mask(region, x, y)
             T[mask] = region["T"]
-            for k in props:
+            for k in PROPERTIES:
                 if region.get(k) is not None:
                     props[k][mask] = region[k]
+            if region.get("velocity") is not None:
+                props["vx"][mask], props["vy"][mask] = region["velocity"]
         return T, props
 
     groups = [_Group(FLUID, xs[keep], ys[keep], material)]
@@ -260,9 +286,9 @@ def _groups(scene, geo) -> list:
         if side in ("left", "right"):
             # corners only where the neighbouring horizontal wall exists
             ok = np.ones(wx.shape, bool)
-            if walls["bottom"]["type"] == "open":
+            if walls["bottom"]["type"] in NO_WALL_PARTICLES:
                 ok &= wy > 0
-            if walls["top"]["type"] == "open":
+            if walls["top"]["type"] in NO_WALL_PARTICLES:
                 ok &= wy < ny * dx
             wx, wy = wx[ok], wy[ok]
         kind = WALL if not btype.SLIP else SLIP_X if side in ("left", "right") else SLIP_Y
@@ -320,7 +346,7 @@ def build_layout(scene, select=None) -> Layout:
         rows = np.arange(total)
     else:
         rows = np.asarray(select(np.concatenate([g.x for g in groups]), np.concatenate([g.y for g in groups])))
-    initial = {f: np.empty(len(rows), dtype_of(f)) for f in INITIAL_FIELDS}
+    initial = {f: np.zeros(len(rows), dtype_of(f)) for f in INITIAL_FIELDS}  # walls and bodies: v = 0
     initial["id"][:] = rows
     start = 0
     for g in groups:
@@ -344,6 +370,7 @@ def build_layout(scene, select=None) -> Layout:
         geo.ny,
         geo.n0,
         geo.periodic_x,
+        geo.periodic_y,
         Particles(initial),
         counts,
         (T_lo, T_hi),

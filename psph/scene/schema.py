@@ -63,6 +63,9 @@ REGION = table(
         "phase": field("number", "sinusoid phase", units="rad"),
         "side": field("str", "which side of the sinusoid is the region", choices=("below", "above")),
         "T": temperature("initial temperature inside the region"),
+        "velocity": field(
+            "vec2", "initial fluid velocity [vx, vy] inside the region (default: inherit)", units="m/s", optional=True
+        ),
         **REGION_OVERRIDES,
         "q_volume": field(
             "number",
@@ -80,6 +83,40 @@ REGION = table(
         "sinusoid": {"a": REQUIRED, "b": REQUIRED, "k": REQUIRED, "phase": 0.0, "side": REQUIRED},
     },
     type_="tables",
+)
+
+# Initial fluid velocity added to initial.velocity (psph.scene.velocity): a named analytic field or
+# one read from a file of points, never an evaluated expression.
+VELOCITY_FIELD = table(
+    {
+        "kind": field(
+            "str",
+            "initial velocity field added to initial.velocity: 'none'; 'taylor-green' vx = A sin(kx) cos(ky), "
+            "vy = -A cos(kx) sin(ky); 'shear-wave' vx = A sin(ky); 'file': nearest point of a CSV (columns x, "
+            "y, vx, vy) or of the fluid of a psph snapshots.h5",
+            "none",
+        ),
+        "amplitude": field("number", "velocity amplitude A", units="m/s"),
+        "wavelength": field(
+            "number",
+            "wavelength 2 pi / k (absent: taylor-green domain.size[0], shear-wave domain.size[1])",
+            units="m",
+            gt=0.0,
+            optional=True,
+        ),
+        "path": field(
+            "str", "file of points: .csv (header x,y,vx,vy) or .h5 (psph snapshots), relative to the working directory"
+        ),
+        "step": field("int", "snapshot index in an .h5 file (-1 = the last complete one)", -1),
+    },
+    "initial velocity field",
+    select="kind",
+    variants={
+        "none": {},
+        "taylor-green": {"amplitude": REQUIRED, "wavelength": None},
+        "shear-wave": {"amplitude": REQUIRED, "wavelength": None},
+        "file": {"path": REQUIRED, "step": -1},
+    },
 )
 
 
@@ -138,6 +175,8 @@ SCHEMA = table(
                     default_from="settle_time",
                     scale=0.05,
                 ),
+                "velocity": field("vec2", "background initial fluid velocity [vx, vy]", [0.0, 0.0], "m/s"),
+                "velocity_field": VELOCITY_FIELD,
                 "regions": REGION,
             },
             "initial condition",
@@ -584,56 +623,50 @@ def _check_open_walls(scene):
             )
 
 
-PERIODIC_MIN_COLUMNS = 3  # kernel supports along a periodic x (the halo columns must be distinct)
+PERIODIC_MIN_COLUMNS = 3  # kernel supports along a periodic axis (the cells across its seam must be distinct)
 
 
 def _check_periodic(scene):
+    from psph.scene.layout import PERIODIC_SIDES
+    from psph.sph.kernels import SUPPORT
+
     walls = scene["walls"]
-    for side in ("bottom", "top"):
-        if walls[side]["type"] == "periodic":
+    p = scene["particles"]
+    dx = p["dx"]
+    support = SUPPORT * p["h_over_dx"] * dx
+    for k, (axis, (lo, hi)) in enumerate(PERIODIC_SIDES.items()):
+        periodic_lo, periodic_hi = (walls[s]["type"] == "periodic" for s in (lo, hi))
+        if periodic_lo != periodic_hi:
+            other, given = (hi, lo) if periodic_lo else (lo, hi)
             raise SceneError(
-                f"walls.{side}.type",
+                f"walls.{other}.type",
                 (
-                    "'periodic' is supported along x only (walls.left and walls.right together); "
-                    "use 'adiabatic', 'fixed' or 'open'"
+                    f"must be 'periodic' too: walls.{given} is periodic, and a periodic {axis} "
+                    f"needs both walls.{lo} and walls.{hi} periodic"
                 ),
             )
-    left, right = (walls[s]["type"] == "periodic" for s in ("left", "right"))
-    if left != right:
-        other = "right" if left else "left"
-        raise SceneError(
-            f"walls.{other}.type",
-            (
-                f"must be 'periodic' too: walls.{'left' if left else 'right'} is periodic, and a periodic x "
-                "needs both side walls periodic"
-            ),
-        )
-    if left:
-        from psph.sph.kernels import SUPPORT
-
-        p = scene["particles"]
-        dx = p["dx"]
-        period = max(1, round(scene["domain"]["size"][0] / dx)) * dx
-        support = SUPPORT * p["h_over_dx"] * dx
+        if not periodic_lo:
+            continue
+        period = max(1, round(scene["domain"]["size"][k] / dx)) * dx
         if period < PERIODIC_MIN_COLUMNS * support:
             raise SceneError(
                 "domain.size",
                 (
-                    f"a periodic x needs at least {PERIODIC_MIN_COLUMNS} kernel supports along x "
+                    f"a periodic {axis} needs at least {PERIODIC_MIN_COLUMNS} kernel supports along {axis} "
                     f"({PERIODIC_MIN_COLUMNS * support:g} m at dx = {dx:g} m, h/dx = {p['h_over_dx']:g}); "
                     "the period is "
-                    f"{period:g} m: make domain.size[0] larger or particles.dx smaller"
+                    f"{period:g} m: make domain.size[{k}] larger or particles.dx smaller"
                 ),
             )
         for i, body in enumerate(scene.get("bodies", [])):
-            (cx, _), R = body["center"], body["radius"]
-            if cx - R < 0.0 or cx + R > period:
+            c, R = body["center"][k], body["radius"]
+            if c - R < 0.0 or c + R > period:
                 raise SceneError(
                     f"bodies[{i}].center",
                     (
-                        f"the body (x from {cx - R:g} to {cx + R:g} m) crosses the periodic seam "
-                        f"at x = 0 = {period:g} m, "
-                        "which bodies cannot; move it inside [0, domain.size[0]]"
+                        f"the body ({axis} from {c - R:g} to {c + R:g} m) crosses the periodic seam "
+                        f"at {axis} = 0 = {period:g} m, "
+                        f"which bodies cannot; move it inside [0, domain.size[{k}]]"
                     ),
                 )
 
@@ -670,6 +703,27 @@ def _check_stabilisers(scene):
             )
 
 
+def _check_initial_velocity(scene):
+    ini = scene["initial"]
+    spec = ini["velocity_field"]
+    moving = spec["kind"] != "none" or any(ini["velocity"]) or any(r.get("velocity") for r in ini["regions"])
+    if moving and ini["settle_time"] > 0:
+        raise SceneError(
+            "initial.settle_time",
+            "settling damps every velocity before t = 0, so an initial velocity would be lost; "
+            "set initial.settle_time = 0 or remove the initial velocity",
+        )
+    if moving and not scene["physics"]["motion"]:
+        raise SceneError(
+            "initial.velocity_field" if spec["kind"] != "none" else "initial.velocity",
+            "an initial velocity needs moving particles; set physics.motion = true or remove it",
+        )
+    if spec["kind"] == "file":
+        from psph.io.points import read_velocity_points
+
+        read_velocity_points(spec["path"], spec["step"])  # a bad file is reported before any rank starts
+
+
 CROSS_CHECKS = (
     _check_name,
     _check_dx,
@@ -678,6 +732,7 @@ CROSS_CHECKS = (
     _check_periodic,
     _check_density_band,
     _check_stabilisers,
+    _check_initial_velocity,
 )
 
 
@@ -729,6 +784,10 @@ def validate(raw: dict) -> dict:
     return scene
 
 
+def _variant_default(value) -> str:
+    return "required" if value is REQUIRED else "optional" if value is None else str(value)
+
+
 def reference(spec=SCHEMA, path=""):
     """Yield (key path, type, default as TOML / 'required' / 'optional', units, doc) per key, for docs."""
     for key, fspec in spec["fields"].items():
@@ -745,5 +804,5 @@ def reference(spec=SCHEMA, path=""):
         for select, variants in selectors(spec):
             users = [c for c, keys in variants.items() if key in keys]
             if users and key != select:
-                default = ", ".join(f"{c}: {variants[c][key]}".replace(REQUIRED, "required") for c in users)
+                default = ", ".join(f"{c}: {_variant_default(variants[c][key])}" for c in users)
         yield full, fspec["type"], default, fspec.get("units", ""), fspec["doc"]

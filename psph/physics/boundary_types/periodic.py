@@ -1,7 +1,8 @@
-"""Left and right together: x wraps around with period domain.size[0] (no wall particles)."""
+"""Both sides of an axis (left/right: x, bottom/top: y): it wraps around with period domain.size along it
+(no wall particles)."""
 
 NAME, ORDER = "periodic", 3
-DOC = "left and right together, x wraps around with period domain.size[0]"
+DOC = "on both sides of an axis (left and right: x; bottom and top: y), which wraps around with period domain.size along it"
 WHERE = ("walls",)
 KEYS = {}
 PARTICLES, SLIP, THERMAL = False, False, None
