@@ -2,7 +2,10 @@
 (no wall particles)."""
 
 NAME, ORDER = "periodic", 3
-DOC = "on both sides of an axis (left and right: x; bottom and top: y), which wraps around with period domain.size along it"
+DOC = (
+    "on both sides of an axis (left and right: x; bottom and top: y), which wraps around with period "
+    "domain.size along it"
+)
 WHERE = ("walls",)
 KEYS = {}
 PARTICLES, SLIP, THERMAL = False, False, None
