@@ -260,7 +260,7 @@ def _groups(scene, geo) -> list:
         for region in scene["initial"].get("regions", []):
             mask = region_mask(region, x, y)
             T[mask] = region["T"]
-            for k in PROPERTIES:
+            for k in PROPERTIES + ("q_volume",):
                 if region.get(k) is not None:
                     props[k][mask] = region[k]
             if region.get("velocity") is not None:
