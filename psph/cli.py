@@ -244,14 +244,15 @@ def parser(prog="psph"):
     p.add_argument("--no-progress", action="store_true", help="do not show progress")
     p = sub.add_parser(
         "measure",
-        help="cavity measures of a run: Nusselt number, mid-line velocity maxima",
+        help="cavity measures of a run (Nusselt number, mid-line velocity maxima) or a dam break's surge front",
         description="Measure heated-cavity runs from their snapshots (psph.studies.measures): the "
         "Nusselt number at the hot and cold walls (heat flow of the SPH conduction pair term) and "
         "the velocity maxima on the mid-lines (kernel interpolation) in alpha/L, against de Vahl "
-        "Davis (1983) when the scene has a tabulated flow.rayleigh and Pr = 0.71.",
+        "Davis (1983) when the scene has a tabulated flow.rayleigh and Pr = 0.71; or (front) the "
+        "surge front of a dam-break run at every snapshot against Martin & Moyce (1952).",
     )
     p.add_argument("out", nargs="+", help="run output directories (or their snapshots.h5)")
-    p.add_argument("quantity", choices=["nusselt", "velocity", "all"])
+    p.add_argument("quantity", choices=["nusselt", "velocity", "all", "front"])
     p.add_argument("--step", type=int, default=-1, help="output index (default: last complete)")
     p.add_argument("--average", type=_count(1), default=1, help="average over this many snapshots ending at --step")
     p.add_argument("--history", action="store_true", help="one line per snapshot instead (is it steady?)")

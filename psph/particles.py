@@ -30,6 +30,7 @@ FLOAT_FIELDS = (
     "rho0",
     "wall_vx",
     "wall_vy",
+    "surface",  # 1 on a free-surface particle (psph.physics.free_surface), else 0
 )
 INT_FIELDS = {"id": np.int64, "kind": np.int32}
 ALL_FIELDS = tuple(INT_FIELDS) + FLOAT_FIELDS
@@ -38,6 +39,7 @@ PERSISTENT = ("id", "kind", "x", "y", "vx", "vy", "m", "T", "U", "cp", "kappa", 
 DERIVED = tuple(f for f in ALL_FIELDS if f not in PERSISTENT)
 # What a snapshot holds (the output contract).
 SNAPSHOT_FIELDS = ("id", "kind", "x", "y", "vx", "vy", "rho", "p", "T", "U", "m")
+SURFACE_FIELD = "free_surface"  # and, in a scene with a free surface, the "surface" flags under this name
 
 
 def dtype_of(name):

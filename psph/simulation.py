@@ -20,16 +20,17 @@ import numpy as np
 
 import psph
 from psph.errors import BlowUp, Interrupted, OutputError, PsphError
-from psph.io.diagnostics import DiagnosticsCSV
+from psph.io.diagnostics import COLUMNS, OUTFLOW_COLUMNS, DiagnosticsCSV
 from psph.io import restart as restarts
 from psph.io.rundir import RunDirectory
 from psph.io.safe_snapshots import SafeSnapshotWriter
 from psph.io.snapshots import step_name
 from psph.io.xdmf import write_xdmf
 from psph.parallel import Domain
-from psph.particles import BODY, FLUID, KIND_NAMES, SNAPSHOT_FIELDS, WALL
+from psph.particles import BODY, FLUID, KIND_NAMES, SNAPSHOT_FIELDS, SURFACE_FIELD, WALL
 from psph.physics import eos
 from psph.physics.integrate import CAUSES
+from psph.effects.free_surface import has_free_surface
 from psph.pipeline import State, build_pipeline, build_settle_pipeline, scene_physics
 from psph.scene import budget
 from psph.scene.layout import build_layout, geometry
@@ -73,6 +74,7 @@ class Simulation:
         kp = (kernel, lay.h, normalisation(kernel, 2, lay.h), support * support)
         self.state = State(scene, lay, self.domain, kp, law, par)
         self.physics = scene_physics(scene, lay)
+        self.free_surface = has_free_surface(scene)
         self.pipeline = build_pipeline(scene, lay, self.domain)
         self.stepping = self.pipeline  # the pipeline step() runs: the settling one while settling
         s = self.state
@@ -232,7 +234,7 @@ class Simulation:
         maxs = self.comm.max_array(
             [np.sqrt(vx * vx + vy * vy).max(initial=0.0), T.max(initial=-np.inf), -T.min(initial=np.inf)]
         )
-        return dict(
+        row = dict(
             time=s.t,
             step=s.step,
             dt=s.dt,
@@ -243,10 +245,22 @@ class Simulation:
             T_min=-maxs[2],
             T_max=maxs[1],
         )
+        if self.free_surface:
+            removed = self.comm.sum_array(self.removed())
+            row.update(zip(OUTFLOW_COLUMNS, (int(round(removed[0])), removed[1], removed[2])))
+        return row
+
+    def removed(self) -> list:
+        """[particles, mass, thermal energy] that left this rank's strip through an open side so far."""
+        found = [st.removed for st in self.pipeline.step if hasattr(st, "removed")]
+        return [float(v) for v in found[0]] if found else [0.0, 0.0, 0.0]
 
     def snapshot_fields(self):
         s = self.state
-        return {f: s.P[f][s.owned()].copy() for f in SNAPSHOT_FIELDS + restarts.RESTART_FIELDS}
+        fields = {f: s.P[f][s.owned()].copy() for f in SNAPSHOT_FIELDS + restarts.RESTART_FIELDS}
+        if self.free_surface:
+            fields[SURFACE_FIELD] = s.P["surface"][s.owned()].copy()
+        return fields
 
     def pair_count(self):
         s = self.state
@@ -530,9 +544,13 @@ class DiagnosticsOutput(RunObserver):
         path = os.path.join(sim.out_dir, "diagnostics.csv")
         point = sim.restart
 
+        columns = COLUMNS + (OUTFLOW_COLUMNS if sim.free_surface else ())
+
         def start():
             self.csv = (
-                DiagnosticsCSV(path) if point is None else restarts.reopen_diagnostics(path, point.diagnostics_rows)
+                DiagnosticsCSV(path, columns)
+                if point is None
+                else restarts.reopen_diagnostics(path, point.diagnostics_rows, columns)
             )
 
         on_rank0(self.comm, start, lambda exc: writer.output_error(exc, path))

@@ -12,7 +12,7 @@ time, as it would with summation. In the setup it only evaluates the first rate,
 from psph.effects import Stage, effect
 from psph.effects.density import continuity
 from psph.effects.kick import NUMBER_DENSITY
-from psph.physics import density, eos, integrate
+from psph.physics import buoyancy, density, eos, integrate
 from psph.physics.fields import Fields, combine
 
 
@@ -34,8 +34,9 @@ def diffusion(ctx) -> float:
 @effect("continuity_density_rate", "density_rate", wanted=continuity, loops=("setup",))
 @effect("continuity_density", "density", wanted=continuity, loops=("step",))
 class ContinuityDensity(Stage):
-    def __init__(self, diffusion: float, kick: bool):
+    def __init__(self, diffusion: float, kick: bool, hydrostatic=(0.0, 0.0)):
         self.diffusion, self.kick = diffusion, kick  # diffusion = 2 delta h c0
+        self.hydrostatic = hydrostatic  # g / c0^2 at a free surface (psph.physics.stabilisers), else 0
         self.name = "continuity" + ("+delta_sph" if diffusion > 0 else "")
         diffused = Fields(order=("n",), halo=("n",)) if diffusion > 0 else Fields(order=())
         kicked = (NUMBER_DENSITY, density.MASS_DENSITY) if kick else ()
@@ -43,11 +44,18 @@ class ContinuityDensity(Stage):
 
     @classmethod
     def build(cls, ctx):
-        return cls(diffusion(ctx), kick=ctx.loop == "step")
+        from psph.effects.free_surface import has_free_surface
+
+        coefficient, hydrostatic = diffusion(ctx), (0.0, 0.0)
+        if coefficient > 0 and has_free_surface(ctx.scene):  # diffusion on the departure from hydrostatics
+            c0_sq = reference_sound_speed(ctx.scene, ctx.layout) ** 2
+            hydrostatic = tuple(float(g) / c0_sq for g in buoyancy.uniform_gravity(ctx.scene))
+        return cls(coefficient, kick=ctx.loop == "step", hydrostatic=hydrostatic)
 
     def run(self, s):
         P = s.P
-        density.number_density_rate(s.i0, s.i1, s.nb, s.kp, self.diffusion, density.CONTINUITY.arrays(P))
+        rate = (self.diffusion,) + self.hydrostatic
+        density.number_density_rate(s.i0, s.i1, s.nb, s.kp, rate, density.CONTINUITY.arrays(P))
         if self.kick:
             integrate.kick_number_density(s.i0, s.i1, P["kind"], 0.5 * s.dt, P["n"], P["dndt"])
             density.mass_density(s.i0, s.i1, *density.MASS_DENSITY.arrays(P))

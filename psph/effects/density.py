@@ -14,7 +14,20 @@ def continuity(ctx) -> bool:
     return ctx.physics.motion and ctx.scene["particles"].get("density", "summation") == "continuity"
 
 
-@effect("density", "density", wanted=lambda ctx: ctx.loop == "setup" or (ctx.physics.motion and not continuity(ctx)))
+def free_surface_continuity(ctx) -> bool:
+    """A continuity run with a free surface starts from the layout's lattice n (or the hydrostatic
+    start of psph.effects.free_surface): a summed n would be short at the surface."""
+    walls = ctx.scene["walls"]
+    return continuity(ctx) and any(walls[side]["type"] == "open" for side in ("left", "right", "bottom", "top"))
+
+
+def wanted(ctx) -> bool:
+    if ctx.loop == "setup":
+        return not free_surface_continuity(ctx)
+    return ctx.physics.motion and not continuity(ctx)
+
+
+@effect("density", "density", wanted=wanted)
 class Density(Stage):
     name = "density"
     fields = combine(density.SUMMATION, density.MASS_DENSITY)

@@ -10,7 +10,9 @@ rebuilds the cells and halo from the shifted ones, and the blow-up check sees th
 import math
 
 from psph.effects import Stage, effect
+from psph.effects.free_surface import has_free_surface, open_sides
 from psph.physics import stabilisers
+from psph.physics.fields import Fields
 from psph.sph.kernels import KERNELS, kernel_w, normalisation
 
 
@@ -25,10 +27,14 @@ class Shifting(Stage):
     name = "shifting"
     fields = stabilisers.SHIFTING
 
-    def __init__(self, coefficient: float, w_dx: float, max_shift: float, region):
+    def __init__(self, coefficient: float, w_dx: float, max_shift: float, region, at_surface=False):
         self.coefficient, self.w_dx, self.max_shift = coefficient, w_dx, max_shift  # coefficient = A h^2
         self.region = tuple(float(e) for e in region)  # (x0, x1, y0, y1) a shift may not leave
         self.largest = 0.0  # largest shift of the last call on this rank
+        self.at_surface = at_surface  # a free surface: shift along it only (flags of the free_surface stage)
+        if at_surface:
+            self.fields = Fields(order=stabilisers.SHIFTING.order + ("surface",), writes=("x", "y"),
+                                 halo=stabilisers.SHIFTING.halo + ("surface",))
 
     @classmethod
     def build(cls, ctx):
@@ -38,8 +44,16 @@ class Shifting(Stage):
         w_dx = float(kernel_w(kernel, layout.dx / h, normalisation(kernel, 2, h)))
         Lx, Ly = layout.extent  # no wall to keep off along a periodic x
         x_range = (-math.inf, math.inf) if layout.periodic_x else (0.0, Lx)
-        return cls(coefficient(scene) * h * h, w_dx, stabilisers.MAX_SHIFT * layout.dx, x_range + (0.0, Ly))
+        region = list(x_range + (0.0, Ly))
+        for k, side in enumerate(("left", "right", "bottom", "top")):
+            if side in open_sides(scene):  # nothing to keep off on an open side
+                region[k] = math.inf if k % 2 else -math.inf
+        at_surface = has_free_surface(scene)
+        return cls(coefficient(scene) * h * h, w_dx, stabilisers.MAX_SHIFT * layout.dx, region, at_surface)
 
     def run(self, s):
+        P = s.P
         shifting = (self.coefficient, stabilisers.ANTI_CLUMPING, self.w_dx, self.max_shift, self.region)
-        self.largest = stabilisers.shift_positions(s.i0, s.i1, s.nb, s.kp, shifting, stabilisers.SHIFTING.arrays(s.P))
+        surface = (True, P["surface"]) + s.surface_normals if self.at_surface else stabilisers.NO_SURFACE
+        arrays = stabilisers.SHIFTING.arrays(P)
+        self.largest = stabilisers.shift_positions(s.i0, s.i1, s.nb, s.kp, shifting, arrays, surface)

@@ -30,11 +30,17 @@ class TimeStep(Stage):
         lo, hi = scene["checks"]["density_band"]
         self.band = (float(lo), float(hi))
         self.fixed_dt = float(tm.get("dt", 0.0) or 0.0)
+        self.bounds = None  # the layout's; open towards a free surface (outflow removes what leaves)
 
     @classmethod
     def build(cls, ctx):
+        from psph.effects.free_surface import has_free_surface, open_bounds
+
         ph, layout = ctx.physics, ctx.layout
-        return cls(ctx.scene, ph.motion, ph.heat, ph.viscous, layout.fluid_nu_max, layout.T_range)
+        stage = cls(ctx.scene, ph.motion, ph.heat, ph.viscous, layout.fluid_nu_max, layout.T_range)
+        if has_free_surface(ctx.scene):
+            stage.bounds = open_bounds(ctx.scene, layout.bounds)
+        return stage
 
     def local_limits(self, s):
         P, i0, i1, h = s.P, s.i0, s.i1, s.h
@@ -54,7 +60,7 @@ class TimeStep(Stage):
         P = s.P
         if self.motion or not s.limits:
             s.static_limits = self.local_limits(s)
-        limits = (s.layout.bounds, self.band, self.motion, self.T_band)
+        limits = (self.bounds or s.layout.bounds, self.band, self.motion, self.T_band)
         cause, pid = integrate.check_state(s.i0, s.i1, limits, integrate.CHECKED.arrays(P))
         code = -(float(cause) * 2.0**40 + float(max(pid, 0))) if cause else 0.0
         values = [s.static_limits[k] for k in timestep.LIMITS] + [code, -float(s.stop_requested)]

@@ -18,7 +18,9 @@ COLUMNS = (
     "T_min",
     "T_max",
 )
-_INTEGER_COLUMNS = {"step"}
+# a scene with a free surface adds what left through its open sides (psph.physics.free_surface)
+OUTFLOW_COLUMNS = ("removed_particles", "removed_mass", "removed_energy")
+_INTEGER_COLUMNS = {"step", "removed_particles"}
 
 
 def _format(column: str, value) -> str:
@@ -33,22 +35,21 @@ class DiagnosticsCSV:
     Call on rank 0 only.  The file is reopened per row so nothing is lost on a crash.
     """
 
-    columns = COLUMNS
-
-    def __init__(self, path):
+    def __init__(self, path, columns=COLUMNS):
         self.path = os.fspath(path)
+        self.columns = tuple(columns)
         with open(self.path, "w", newline="", encoding="utf-8") as out:
-            out.write(",".join(COLUMNS) + "\n")
+            out.write(",".join(self.columns) + "\n")
 
     def write_row(self, row: dict) -> None:
-        missing = [c for c in COLUMNS if c not in row]
-        unknown = [k for k in row if k not in COLUMNS]
+        missing = [c for c in self.columns if c not in row]
+        unknown = [k for k in row if k not in self.columns]
         if missing or unknown:
             raise ValueError(
                 f"diagnostics row: missing columns {missing}, unknown columns {unknown}; "
-                f"expected exactly {list(COLUMNS)}"
+                f"expected exactly {list(self.columns)}"
             )
-        line = ",".join(_format(c, row[c]) for c in COLUMNS)
+        line = ",".join(_format(c, row[c]) for c in self.columns)
         with open(self.path, "a", newline="", encoding="utf-8") as out:
             out.write(line + "\n")
             out.flush()

@@ -248,18 +248,20 @@ def trim_diagnostics(path, rows: int):
     os.replace(temporary, path)
 
 
-def reopen_diagnostics(path, rows: int):
-    """A DiagnosticsCSV appending to ``path`` after its first ``rows`` rows."""
+def reopen_diagnostics(path, rows: int, columns=None):
+    """A DiagnosticsCSV of `columns` (default: psph.io.diagnostics.COLUMNS) appending to ``path``
+    after its first ``rows`` rows."""
     from psph.io.diagnostics import COLUMNS, DiagnosticsCSV
 
+    columns = tuple(columns or COLUMNS)
     path = os.fspath(path)
     if not os.path.exists(path):
-        return DiagnosticsCSV(path)
+        return DiagnosticsCSV(path, columns)
     with open(path, newline="", encoding="utf-8") as f:
         header = next(csv.reader(f), None)
-    if header != list(COLUMNS):
-        return DiagnosticsCSV(path)
+    if header != list(columns):
+        return DiagnosticsCSV(path, columns)
     trim_diagnostics(path, rows)
     diag = DiagnosticsCSV.__new__(DiagnosticsCSV)
-    diag.path = path
+    diag.path, diag.columns = path, columns
     return diag

@@ -8,6 +8,9 @@ gravity and no-slip for viscosity:
     (a symmetry wall, walls.<side>.type = "symmetry", reverses only the component normal to it:
     free slip, so the wall is a mirror plane of the flow)
 and its number density follows from the EOS inverse, n_w = rho(p_w, T_w) / m_w.
+Next to a free surface (psph.physics.free_surface) p_w is floored at the surface pressure, 0:
+fluid pulling away from a wall would otherwise see a negative wall pressure that holds it there
+(the correction of Hughes & Graham 2010 that PySPH's dam break uses: wall density never below rho0).
 Thermally, a fixed-temperature boundary simply keeps its T (its U is never integrated);
 an adiabatic one has kappa = 0, so the harmonic-mean conductivity of every pair with it is 0.
 
@@ -34,7 +37,7 @@ from psph.sph.pairs import pair_loop, pair_term
 
 
 # wall condition, gathered from the fluid around each boundary particle;
-# data = (law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy)
+# data = (law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy, p_floor)
 @pair_term
 def _is_boundary(i, data):
     return data[3][i] != FLUID
@@ -53,7 +56,7 @@ def _wall_start(i, owned, kp, data):
 @pair_term
 def _wall_pair(acc, li, j, d, r2, kp, data):
     kernel, h, sigma, support2, inv_h = kp
-    law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy = data
+    law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy, p_floor = data
     sw, sp, sv_x, sv_y, sT = acc
     w = kernel_w(kernel, (r2**0.5) * inv_h, sigma)
     return (
@@ -67,10 +70,12 @@ def _wall_pair(acc, li, j, d, r2, kp, data):
 
 @pair_term
 def _wall_finish(i, acc, data):
-    law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy = data
+    law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy, p_floor = data
     sw, sp, sv_x, sv_y, sT = acc
     if sw > 0.0:
         p[i] = sp / sw
+        if p[i] < p_floor:
+            p[i] = p_floor
         wall_vx[i] = -sv_x / sw if kind[i] != SLIP_Y else sv_x / sw  # a symmetry wall keeps the
         wall_vy[i] = -sv_y / sw if kind[i] != SLIP_X else sv_y / sw  # tangential component
         rho[i] = density_of(law, par, p[i], rho0[i], sT / sw)
@@ -103,11 +108,13 @@ WALL_CONDITION = Fields(
 
 
 @njit(cache=True)
-def wall_pressure(i0, i1, nb, kp, law, par, gravity, fields):
+def wall_pressure(i0, i1, nb, kp, law, par, gravity, fields, p_floor=-math.inf):
     """Boundary p, n, rho and no-slip velocity on owned boundary particles (reads fluid only);
-    fields: the arrays of WALL_CONDITION."""
+    p never below p_floor (0 next to a free surface, -inf in a closed box); fields: the arrays of
+    WALL_CONDITION."""
     kind, x, y, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy = fields
-    _wall_condition(i0, i1, nb, kp, (x, y), (law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy))
+    data = (law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy, p_floor)
+    _wall_condition(i0, i1, nb, kp, (x, y), data)
 
 
 @njit(cache=True)

@@ -4,7 +4,7 @@ from numba import njit
 
 from psph.particles import FLUID
 from psph.physics.fields import Fields
-from psph.physics.stabilisers import density_diffusion_pair
+from psph.physics.stabilisers import density_diffusion_pair, hydrostatic_diffusion_pair
 from psph.sph.kernels import kernel_f, kernel_w
 from psph.sph.pairs import pair_loop, pair_term
 
@@ -77,7 +77,8 @@ def mass_density(i0, i1, m, n, rho):
         rho[i] = m[i] * n[i]
 
 
-# --- continuity: dn_i/dt gathered over all neighbours; data = (diffusion, kind, vx, vy, n, dndt)
+# --- continuity: dn_i/dt gathered over all neighbours; data = (diffusion, kind, vx, vy, n, dndt),
+# diffusion = (2 delta h c0, g_x / c0^2, g_y / c0^2): the hydrostatic correction is off where g/c0^2 = 0
 @pair_term
 def _is_fluid(i, data):
     return data[1][i] == FLUID
@@ -97,11 +98,16 @@ def _rate_start(i, owned, kp, data):
 def _rate_pair(total, li, j, d, r2, kp, data):
     kernel, h, sigma, support2, inv_h = kp
     diffusion, kind, vx, vy, n, dndt = data
+    coefficient, hydro_x, hydro_y = diffusion
     i = li
     F = kernel_f(kernel, (r2**0.5) * inv_h, sigma, h)
     total += ((vx[i] - vx[j]) * d[0] + (vy[i] - vy[j]) * d[1]) * F
-    if diffusion > 0.0:
-        total += density_diffusion_pair(diffusion, F, n[i], n[j])
+    if coefficient > 0.0:
+        if hydro_x != 0.0 or hydro_y != 0.0:
+            n_ji = -n[i] * (hydro_x * d[0] + hydro_y * d[1])
+            total += hydrostatic_diffusion_pair(coefficient, F, n[i], n[j], n_ji)
+        else:
+            total += density_diffusion_pair(coefficient, F, n[i], n[j])
     return total
 
 
@@ -137,7 +143,8 @@ def number_density_rate(i0, i1, nb, kp, diffusion, fields):
     """particles.density = "continuity": dn_i/dt = sum_j (v_i - v_j) . grad_i W_ij on owned fluid
     particles, the time derivative of the summation n_i = sum_j W_ij (boundary particles move
     with their own velocity, 0 for walls); plus, with diffusion = 2 delta h c0 > 0, the delta-SPH
-    term of psph.physics.stabilisers (it reads n of the halo too). Boundary particles get 0: their n
+    term of psph.physics.stabilisers (it reads n of the halo too); diffusion = (2 delta h c0,
+    g_x / c0^2, g_y / c0^2), the last two 0 but at a free surface (the hydrostatic correction). Boundary particles get 0: their n
     comes from the wall condition. fields: the arrays of CONTINUITY."""
     kind, x, y, vx, vy, n, dndt = fields
     _rate(i0, i1, nb, kp, (x, y), (diffusion, kind, vx, vy, n, dndt))

@@ -12,6 +12,11 @@ or at a free surface, neither of which the closed, Morris-law tanks here have. W
 grad_i W_ij = r_ij F_ij (F = W'/r < 0), r_ji . grad_i W_ij / |r_ij|^2 = -F_ij, so a pair adds
 2 delta h c0 (n_j - n_i) (-F_ij) / n_j: a diffusion of n that damps its particle-scale noise.
 
+With a free surface under gravity the diffusion acts on the departure from hydrostatics instead
+(Fourtakas et al. 2019): n_j - n_i less its hydrostatic part -n_i g.(r_i - r_j) / c0^2 (to first
+order in |r_ij|, d rho / dp = 1/c0^2), so a pool at rest keeps its hydrostatic density; closed
+tanks keep the plain form above.
+
 Particle shifting (Xu et al. 2009; Lind et al. 2012), at the end of a step (psph.effects.shifting):
     dr_i = -A h^2 grad C_i,   grad C_i = sum_j V_j (1 + R (W_ij / W(dx))^4) grad_i W_ij
 with V_j = 1/n_j for fluid and the lattice volume m_j/rho0_j = 1/n0 for boundary particles (their n
@@ -26,8 +31,11 @@ of a full kernel and does not point out of the fluid). Velocities are not correc
 A is per step, so the shifting per unit time grows as dt shrinks.
 Summation density only: n then follows the shifted positions by construction (with continuity
 density the shifted particles' n goes stale; the tension tank blew up with every variant tried).
-No free-surface treatment: at a free surface grad C would push surface particles out of the
-fluid; the closed tanks this is for have none.
+At a free surface (psph.physics.free_surface) grad C points into the fluid and would pull the
+surface particles out of it: there the shift keeps only its component along the surface
+(Lind et al. 2012), dr -= (dr . n) n with the particle's outward normal n, on surface particles
+and on every particle with a surface particle in its support; the region a shift may not leave is
+open on the open sides.
 """
 
 import numpy as np
@@ -48,8 +56,17 @@ def density_diffusion_pair(coefficient, F, n_i, n_j):
     return coefficient * (n_j - n_i) * (-F) / n_j
 
 
-# data = (coefficient, anti_clumping, inv_w_dx, max_shift, region, x0, kind, x, y, m, n, rho0, sx, sy):
-# the shifts of particle i go to sx[i - x0], sy[i - x0] (x0 = i0), applied once all are known
+@njit(cache=True)
+def hydrostatic_diffusion_pair(coefficient, F, n_i, n_j, n_ji_hydrostatic):
+    """density_diffusion_pair on the departure from hydrostatics (Fourtakas et al. 2019): the
+    difference n_j - n_i that the hydrostatic pressure gradient makes is not diffused."""
+    return coefficient * ((n_j - n_i) - n_ji_hydrostatic) * (-F) / n_j
+
+
+# data = (coefficient, anti_clumping, inv_w_dx, max_shift, region, x0, kind, x, y, m, n, rho0, sx, sy,
+# surface): the shifts of particle i go to sx[i - x0], sy[i - x0] (x0 = i0), applied once all are
+# known; surface = (at_surface, flags, normal_x, normal_y): whether the scene has a free surface, the
+# free_surface flags (halo included) and the outward normals of the owned particles (at i - x0)
 @pair_term
 def _is_fluid(i, data):
     return data[6][i] == FLUID
@@ -57,13 +74,13 @@ def _is_fluid(i, data):
 
 @pair_term
 def _shift_start(i, owned, kp, data):
-    return 0.0, 0.0
+    return 0.0, 0.0, 0.0
 
 
 @pair_term
 def _shift_pair(acc, li, j, d, r2, kp, data):
     kernel, h, sigma, support2, inv_h = kp
-    coefficient, anti_clumping, inv_w_dx, max_shift, region, x0, kind, x, y, m, n, rho0, sx, sy = data
+    coefficient, anti_clumping, inv_w_dx, max_shift, region, x0, kind, x, y, m, n, rho0, sx, sy, surface = data
     q = (r2**0.5) * inv_h
     F = kernel_f(kernel, q, sigma, h)
     ratio = kernel_w(kernel, q, sigma) * inv_w_dx
@@ -72,15 +89,23 @@ def _shift_pair(acc, li, j, d, r2, kp, data):
     # (its n is the wall condition's, which says nothing about where it sits)
     volume = 1.0 / n[j] if kind[j] == FLUID else m[j] / rho0[j]
     weight = (1.0 + anti_clumping * ratio2 * ratio2) * F * volume
-    return acc[0] + weight * d[0], acc[1] + weight * d[1]
+    near = acc[2] + surface[1][j] if surface[0] else acc[2]  # surface particles in the support
+    return acc[0] + weight * d[0], acc[1] + weight * d[1], near
 
 
 @pair_term
 def _shift_finish(i, acc, data):
-    coefficient, anti_clumping, inv_w_dx, max_shift, region, x0, kind, x, y, m, n, rho0, sx, sy = data
+    coefficient, anti_clumping, inv_w_dx, max_shift, region, x0, kind, x, y, m, n, rho0, sx, sy, surface = data
     x_lo, x_hi, y_lo, y_hi = region
     ddx = -coefficient * acc[0]
     ddy = -coefficient * acc[1]
+    at_surface, flags, normal_x, normal_y = surface
+    if at_surface and (flags[i] > 0.0 or acc[2] > 0.0):  # along the surface only
+        nx = normal_x[i - x0]
+        ny = normal_y[i - x0]
+        normal = ddx * nx + ddy * ny
+        ddx -= normal * nx
+        ddy -= normal * ny
     length = (ddx * ddx + ddy * ddy) ** 0.5
     if length > max_shift:
         scale = max_shift / length
@@ -110,14 +135,17 @@ _shifts = pair_loop(
 
 
 SHIFTING = Fields(order=("kind", "x", "y", "m", "n", "rho0"), writes=("x", "y"), halo=("x", "y", "n"))
+NO_SURFACE = (False, np.zeros(0), np.zeros(0), np.zeros(0))  # the `surface` of a scene without one
 
 
 @njit(cache=True)
-def shift_positions(i0, i1, nb, kp, shifting, fields):
+def shift_positions(i0, i1, nb, kp, shifting, fields, surface):
     """Shift owned fluid particles by -coefficient * grad C (coefficient = A h^2), every shift
     computed from the unshifted positions before any is applied; never out of region = (x0, x1,
     y0, y1), the material region (infinite along a periodic x). Returns the largest shift.
-    shifting = (coefficient, anti_clumping, w_dx, max_shift, region); fields: the arrays of SHIFTING."""
+    shifting = (coefficient, anti_clumping, w_dx, max_shift, region); fields: the arrays of SHIFTING;
+    surface: (at_surface, free_surface flags, normal_x, normal_y) of psph.physics.free_surface, or
+    NO_SURFACE."""
     coefficient, anti_clumping, w_dx, max_shift, region = shifting
     kind, x, y, m, n, rho0 = fields
     count = i1 - i0
@@ -129,7 +157,7 @@ def shift_positions(i0, i1, nb, kp, shifting, fields):
         nb,
         kp,
         (x, y),
-        (coefficient, anti_clumping, 1.0 / w_dx, max_shift, region, i0, kind, x, y, m, n, rho0, sx, sy),
+        (coefficient, anti_clumping, 1.0 / w_dx, max_shift, region, i0, kind, x, y, m, n, rho0, sx, sy, surface),
     )
     for i in range(i0, i1):
         k = i - i0

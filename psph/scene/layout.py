@@ -170,6 +170,9 @@ def _groups(scene, geo) -> list:
 
     xs, ys = _lattice(0, nx, 0, ny, dx)
     keep = np.ones(xs.shape, bool)
+    filled = np.ones(xs.shape, bool)  # no fluid in empty regions; the last region holding a point decides
+    for region in scene["initial"].get("regions", []):
+        filled[region_mask(region, xs, ys)] = not region.get("empty")
     bodies = []
     for body in scene.get("bodies", []):
         (cx, cy), R = body["center"], body["radius"]
@@ -190,7 +193,7 @@ def _groups(scene, geo) -> list:
                     props[k][mask] = region[k]
         return T, props
 
-    groups = [_Group(FLUID, xs[keep], ys[keep], material)]
+    groups = [_Group(FLUID, xs[keep & filled], ys[keep & filled], material)]
 
     walls = scene["walls"]
     sides = {  # lattice index ranges (i0, i1, j0, j1) of each wall's layers

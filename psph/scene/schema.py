@@ -63,6 +63,11 @@ REGION = table(
         "phase": field("number", "sinusoid phase", units="rad"),
         "side": field("str", "which side of the sinusoid is the region", choices=("below", "above")),
         "T": temperature("initial temperature inside the region"),
+        "empty": field(
+            "bool",
+            "no particles inside the region (room for a free surface to move into; T is then unused)",
+            optional=True,
+        ),
         **REGION_OVERRIDES,
     },
     "initial-condition region, applied in order (later wins)",
@@ -549,16 +554,29 @@ def _check_boxes(scene):
             )
 
 
+FREE_SURFACE_REST_PRESSURE = 0.05  # largest |p(rho0, T)| / (rho0 c^2) a free surface may have
+
+
 def _check_open_walls(scene):
-    for side in ("left", "right", "bottom", "top"):
-        if scene["walls"][side]["type"] == "open" and scene["physics"]["motion"]:
-            raise SceneError(
-                f"walls.{side}.type",
-                (
-                    "'open' (no wall particles) is allowed only with physics.motion = false; "
-                    "use 'adiabatic' or set physics.motion = false"
-                ),
-            )
+    """An open side with motion is a free surface (psph.physics.free_surface) at zero pressure: the
+    EOS must give (about) zero pressure at rest density, or the fluid would burst out of it."""
+    sides = [s for s in ("left", "right", "bottom", "top") if scene["walls"][s]["type"] == "open"]
+    if not (sides and scene["physics"]["motion"]):
+        return
+    law, par = eos.law_parameters(scene["eos"])
+    rho0, T = float(scene["material"]["rho0"]), float(scene["initial"]["T"])
+    p_rest = float(eos.pressure_of(law, par, rho0, rho0, T))
+    scale = rho0 * float(eos.sound_speed_of(law, par, rho0, rho0, T)) ** 2
+    if not abs(p_rest) <= FREE_SURFACE_REST_PRESSURE * scale:
+        raise SceneError(
+            f"walls.{sides[0]}.type",
+            (
+                f"an open side with motion is a free surface at zero pressure, but eos.law = "
+                f"{scene['eos']['law']!r} gives {p_rest:.4g} Pa at rest density ({abs(p_rest) / scale:.2g} rho0 c^2, "
+                f"more than {FREE_SURFACE_REST_PRESSURE:g}): the fluid would burst out; use eos.law = 'tait' "
+                "or 'morris' with eos.p_background = 0, or close the side"
+            ),
+        )
 
 
 PERIODIC_MIN_COLUMNS = 3  # kernel supports along a periodic x (the halo columns must be distinct)

@@ -42,7 +42,7 @@ from psph.studies.references import DE_VAHL_DAVIS_1983, de_vahl_davis
 
 SAMPLES = 801
 MLS_MIN = 10  # particles in reach for a quadratic fit (6 unknowns)
-QUANTITIES = ("nusselt", "velocity", "all")
+QUANTITIES = ("nusselt", "velocity", "all", "front")
 
 
 # --------------------------------------------------------------------------- pair passes (psph.sph.pairs)
@@ -538,6 +538,10 @@ def plot_rows(path, rows):
 def run_measure(args, comm) -> int:
     if comm.rank != 0:
         return 0
+    if args.quantity == "front":
+        from psph.studies import surge
+
+        return surge.run_front(args)
     rows = []
     for out in args.out:
         if args.history:

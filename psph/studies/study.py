@@ -34,6 +34,7 @@ from psph.scene.layout import build_layout
 from psph.sph.kernels import KERNELS
 from psph.studies.references import find_reference
 from psph.studies.measures import cavity_reference
+from psph.studies.surge import surge_reference
 from psph import timestep
 
 # heated cavity (de Vahl Davis), scored by psph.studies.measures: err_max = |relative Nu error|,
@@ -69,6 +70,23 @@ CAVITY_LABELS = {
     "err_l2": "max |u_max / ref - 1|, |v_max / ref - 1|",
     "err_centre_line": "-",
 }
+# the dam break (psph.studies.surge): relative surge-front errors against Martin & Moyce
+SURGE_LABELS = {
+    "err_max": "max |z / z_MM - 1|, z <= 4a",
+    "err_l2": "RMS z / z_MM - 1",
+    "err_centre_line": "max |z / z_MM - 1|, 3.5a <= z <= 4a",
+}
+
+
+def snapshot_reference(scene):
+    """The reference that scores a run from its snapshots (cavity, surge front), or None."""
+    return cavity_reference(scene) or surge_reference(scene, build_layout(scene))
+
+
+def reference_labels(scene, quantity="T"):
+    if cavity_reference(scene):
+        return CAVITY_LABELS
+    return SURGE_LABELS if surge_reference(scene, build_layout(scene)) else measure_labels(quantity)
 
 
 def measure_labels(quantity="T"):
@@ -131,8 +149,9 @@ def _number(v):
 
 # --------------------------------------------------------------------------- the ladder
 class Setting:
-    def __init__(self, dx, kernel, safety):
+    def __init__(self, dx, kernel, safety, history=False):
         self.dx, self.kernel, self.safety = dx, kernel, safety
+        self.history = history  # scored from every snapshot (the surge front): keep the scene's outputs
 
     def tag(self):
         return f"dx{self.dx:.6g}_{self.kernel}_dts{self.safety:g}"
@@ -141,7 +160,8 @@ class Setting:
         out = [f"particles.dx={_number(self.dx)}", f"particles.kernel={self.kernel}"]
         out += [f"time.{k}={_number(self.safety)}" for k in keys]
         if end_time is not None:
-            out += [f"time.end={_number(end_time)}", f"time.output_interval={_number(end_time)}"]
+            out += [f"time.end={_number(end_time)}"]
+            out += [] if self.history else [f"time.output_interval={_number(end_time)}"]
         return out
 
 
@@ -156,7 +176,9 @@ def build_ladder(case, overrides, dxs, kernels, safeties):
     dxs = dxs or [float(base["particles"]["dx"])]
     kernels = kernels or [base["particles"]["kernel"]]
     safeties = safeties or [float(base["time"][keys[0]])]
-    settings = [Setting(dx, k, s) for k, s, dx in itertools.product(kernels, safeties, sorted(dxs, reverse=True))]
+    history = surge_reference(base, build_layout(base)) is not None
+    ladder = itertools.product(kernels, safeties, sorted(dxs, reverse=True))
+    settings = [Setting(dx, k, s, history) for k, s, dx in ladder]
     return base, keys, settings
 
 
@@ -219,7 +241,8 @@ def run_one(index, setting, case, keys, overrides, end_time, comm, out_dir):
     scene = load_scene_with(case, overrides, setting, keys, end_time)
     run_dir = os.path.join(out_dir, "runs", setting.tag())
     sim = Simulation(scene, comm, out_dir=run_dir)
-    found = find_reference(scene, build_layout(scene))  # the Simulation keeps only its strip
+    layout = build_layout(scene)  # the Simulation keeps only its strip
+    found = find_reference(scene, layout)
     T_lo, T_hi = sim.layout.T_range  # fixed walls and bodies bound T too
     status = "ok"
     try:
@@ -273,6 +296,10 @@ def run_one(index, setting, case, keys, overrides, end_time, comm, out_dir):
                 err_max=abs(m["err_Nu"]),
                 err_l2=max(abs(m["err_u"]), abs(m["err_v"])),
             )
+        front = surge_reference(scene, layout)
+        if front is not None:
+            m = front.score(os.path.join(run_dir, "snapshots.h5"))
+            row.update(reference=front.name, err_max=m["err_max"], err_l2=m["err_rms"], err_centre_line=m["err_late"])
     return row
 
 
@@ -415,7 +442,8 @@ def plot_study(path, rows, case, reference_text, end_time, ranks, quantity="T", 
 
     have_errors = any(math.isfinite(r["err_max"]) for r in rows)
     cavity = any(r["reference"] == "de-vahl-davis" for r in rows)
-    labels = CAVITY_LABELS if cavity else measure_labels(quantity)
+    front = any(r["reference"] == "martin-moyce" for r in rows)
+    labels = CAVITY_LABELS if cavity else SURGE_LABELS if front else measure_labels(quantity)
     measures = ("err_max", "err_l2") if have_errors else ()
     fig = Figure(figsize=(13.0 if have_errors else 7.0, 5.8), dpi=110)
     FigureCanvasAgg(fig)
@@ -557,13 +585,15 @@ def run_study(args, comm):
     )
     warm_up(args.scene, keys, overrides, settings, comm)
     rows, reference_text, quantity, units = [], "", "T", "C"
+    if surge_reference(base, build_layout(base)):
+        quantity, units = "z", "1"  # relative front errors
     for i, st in enumerate(settings):
         row = run_one(i, st, args.scene, keys, overrides, end_time, comm, out)
         rows.append(row)
         if not reference_text and row["reference"]:
             scene = load_scene_with(args.scene, overrides, st, keys, end_time)
             found = find_reference(scene, build_layout(scene))
-            reference_text = found[1].description if found else cavity_reference(scene).description
+            reference_text = found[1].description if found else snapshot_reference(scene).description
             if found:
                 quantity, units = found[1].quantity, found[1].units
         if math.isfinite(row.get("err_Nu", math.nan)):
@@ -582,13 +612,14 @@ def run_study(args, comm):
         png = plot_study(
             os.path.join(out, "study.png"), rows, base["name"], reference_text, end_time, comm.size, quantity, units
         )
-        print(format_table(rows, CAVITY_TABLE if cavity_reference(base) else result_table(units)))
+        surge = surge_reference(base, build_layout(base)) is not None
+        print(format_table(rows, CAVITY_TABLE if cavity_reference(base) else result_table("1" if surge else units)))
         if reference_text:
             print(f"reference: {reference_text}")
             for measure in ERROR_MEASURES:
                 orders = observed_orders(rows, measure)
                 if orders:
-                    label = (CAVITY_LABELS if cavity_reference(base) else measure_labels(quantity))[measure]
+                    label = reference_labels(base, quantity)[measure]
                     print(
                         f"observed order in dx ({label}): "
                         + ", ".join(f"{k} dt-safety {s:g}: {p:.2f}" for (k, s), p in sorted(orders.items()))

@@ -30,12 +30,14 @@ _S = ROOT / "tests" / "stability" / "scenes"
 CASES = [
     ("builtin/cavity", _B / "cavity.toml", ()),
     ("builtin/cavity-boussinesq", _B / "cavity.toml", ("flow.buoyancy=boussinesq",)),
+    ("builtin/dam-break", _B / "dam-break.toml", ()),
     ("builtin/demo", _B / "demo.toml", ()),
     ("builtin/heated-box", _B / "heated-box.toml", SETTLE),
     ("builtin/pipe", _B / "pipe.toml", SETTLE),
     ("builtin/poiseuille", _B / "poiseuille.toml", ()),
     ("builtin/rayleigh-benard", _B / "rayleigh-benard.toml", ()),
     ("builtin/solid-conduction", _B / "solid-conduction.toml", ()),
+    ("builtin/still-pool", _B / "still-pool.toml", ()),
     ("test/buoyant-blob", _T / "buoyant-blob.toml", ()),
     ("test/conduction-halfplanes", _T / "conduction-halfplanes.toml", ()),
     ("test/conduction-plate", _T / "conduction-plate.toml", ()),
@@ -45,6 +47,7 @@ CASES = [
     ("test/pipe-small", _T / "pipe-small.toml", ()),
     ("test/shear-mode", _T / "shear-mode.toml", ()),
     ("test/slosh-small", _T / "slosh-small.toml", ()),
+    ("test/spill", _T / "spill.toml", ()),
     ("stability/conduction-dt", _S / "conduction-dt.toml", ()),
     ("stability/conductivity-jump", _S / "conductivity-jump.toml", ()),
     ("stability/gamma7-energy", _S / "gamma7-energy.toml", ()),
@@ -54,6 +57,16 @@ CASES = [
     ("option/delta-sph", _S / "tension-tank.toml", ("particles.density=continuity", "stabilisers.delta_sph=0.1")),
     ("option/hydrostatic-reference", _B / "demo.toml", ("physics.hydrostatic_reference=true",)),
     ("option/motion-off", _B / "demo.toml", ("physics.motion=false",)),
+    (
+        "option/surface-shifting",
+        _B / "still-pool.toml",
+        (
+            "particles.density=summation",
+            "stabilisers.delta_sph=0",
+            "stabilisers.shifting=0.5",
+            "checks.density_band=[0.3,2.0]",  # a summed n is short at the surface
+        ),
+    ),
 ]
 
 
