@@ -207,8 +207,10 @@ def test_walls():
     assert e.path == "walls.left.T" and "required for type 'fixed'" in e.message
     e = error(scene(walls={"left": {"type": "adiabatic", "T": 3}}))
     assert e.path == "walls.left.T" and "used only by type 'fixed'" in e.message
-    e = error(scene(walls={"right": {"type": "open"}}))
-    assert e.path == "walls.right.type" and "physics.motion = false" in e.message
+    assert validate(scene(walls={"right": {"type": "open"}}))["walls"]["right"]["type"] == "open"  # a free surface
+    energy = dict(scene(walls={"right": {"type": "open"}}), eos={"law": "energy", "c0_sq": 0.05, "gamma": 4})
+    e = error(energy)  # p = c0^2 T at rest density: the fluid would burst out
+    assert e.path == "walls.right.type" and "free surface at zero pressure" in e.message
     ok = validate(
         scene(
             walls={"right": {"type": "open"}, "left": {"type": "fixed", "T": 80, "kappa": 3}},
@@ -263,6 +265,7 @@ def test_regions_validated_structure():
         "lower": [0.0, 0.0],
         "upper": [1.0, 0.5],
         "T": 70.0,
+        "empty": None,
         "rho0": None,
         "mu": None,
         "cp": None,

@@ -46,20 +46,14 @@ def _is_fluid(i, data):
 
 
 @pair_term
-def _not_surface(i, data):
-    data[6][i] = 0.0
-
-
-@pair_term
 def _start(i, owned, kp, data):
-    return 0.0, 0.0, 0.0, 0.0, 0.0
+    return (0.0, 0.0, 0.0, 0.0, 0.0)  # M_xx, M_xy, M_yy, g_x, g_y
 
 
 @pair_term
 def _pair(acc, li, j, d, r2, kp, data):
-    kernel, h, sigma, support2, inv_h = kp
-    threshold, x0, kind, m, n, rho0, surface, normal_x, normal_y = data
-    F = kernel_f(kernel, (r2**0.5) * inv_h, sigma, h)
+    kind, m, n, rho0 = data[2], data[3], data[4], data[5]
+    F = kernel_f(kp[0], (r2**0.5) * kp[4], kp[2], kp[1])
     volume = 1.0 / n[j] if kind[j] == FLUID else m[j] / rho0[j]
     w = F * volume  # grad_i W_ij V_j = d w; (r_j - r_i) (x) grad_i W_ij V_j = -d (x) d w
     return (
@@ -94,7 +88,6 @@ _detect = pair_loop(
     "free_surface",
     __file__,
     ACTIVE=_is_fluid,
-    SKIP=_not_surface,
     START=_start,
     PAIR=_pair,
     FINISH=_finish,
@@ -111,6 +104,7 @@ def detect_surface(i0, i1, nb, kp, threshold, fields, normal_x, normal_y):
     normal_x/normal_y[i - i0] = the outward unit normal estimate of each owned fluid particle.
     Returns how many owned particles are on the surface. fields: the arrays of DETECTION."""
     kind, x, y, m, n, rho0, surface = fields
+    surface[i0:i1] = 0.0  # boundaries (the gather's fluid particles set their own)
     return _detect(i0, i1, nb, kp, (x, y), (threshold, i0, kind, m, n, rho0, surface, normal_x, normal_y))
 
 

@@ -97,7 +97,8 @@ def wall_side(name):
         {
             "type": field(
                 "str",
-                "boundary type ('open' = no wall particles; 'periodic', left and right together: "
+                "boundary type ('open' = no wall particles, with motion a free surface at zero pressure "
+                "that fluid may leave through (psph.physics.free_surface); 'periodic', left and right together: "
                 "x wraps around with period domain.size[0]; 'symmetry': a free-slip adiabatic wall, "
                 "no penetration without no-slip, a mirror plane of the flow)",
                 "adiabatic",
