@@ -250,6 +250,15 @@ class Simulation:
             row.update(zip(OUTFLOW_COLUMNS, (int(round(removed[0])), removed[1], removed[2])))
         return row
 
+    def _detect_surface(self):
+        """The free-surface flags of the snapshot, when the step itself does not find them (it does
+        only when shifting needs them): the setup's detection stage on the state of now, whose cell
+        list the last step built (collective: it may refresh the halo)."""
+        if not self.free_surface or any(st.name == "free_surface" for st in self.pipeline.step):
+            return
+        stage = next(st for st in self.pipeline.setup if st.name == "free_surface")
+        self.pipeline.run([stage], self.state)
+
     def removed(self) -> list:
         """[particles, mass, thermal energy] that left this rank's strip through an open side so far."""
         found = [st.removed for st in self.pipeline.step if hasattr(st, "removed")]
@@ -342,6 +351,7 @@ class Simulation:
             # the step's temperature stage ran before the last half kick: report T = U/cp of now
             P = s.P
             eos.temperature_from_energy(s.i0, s.i1, P["kind"], P["U"], P["cp"], P["T"])
+        self._detect_surface()
         row = self.diagnostics()
         for observer in observers:
             observer.output(self, self.outputs, row, checkpoint)

@@ -1,7 +1,8 @@
 """Free surfaces (psph.physics.free_surface): wanted when a scene with motion has an open side.
 
-- free_surface (end_of_step, setup and step): the surface flags and normals on the step's cell list,
-  before shifting reads them (its name sorts first in the phase) and before the snapshot sees them;
+- free_surface (end_of_step): the surface flags and normals on the step's cell list; in the setup,
+  in every step only when shifting reads them (its name sorts first in the phase), else the run
+  calls it before each snapshot (psph.simulation) rather than pay a pair pass per step for output;
 - outflow (positions, step): fluid that left the grid box through an open side is removed before
   the cell list is rebuilt, its mass and thermal energy counted;
 - hydrostatic_start (density, setup): a continuity run starts from the hydrostatic density under
@@ -46,7 +47,12 @@ def open_bounds(scene, bounds) -> tuple:
     )
 
 
-@effect("free_surface", "end_of_step", wanted=wanted)
+def detection_wanted(ctx) -> bool:
+    shifting = float(ctx.scene.get("stabilisers", {}).get("shifting", 0.0)) > 0
+    return wanted(ctx) and (ctx.loop == "setup" or shifting)
+
+
+@effect("free_surface", "end_of_step", wanted=detection_wanted)
 class FreeSurface(Stage):
     """Surface flags (the snapshots' free_surface field) and the outward normals, which shifting
     reads as s.surface_normals (scratch of this stage, rows of the owned particles)."""

@@ -24,7 +24,7 @@ world = MPI.COMM_WORLD
 def test_spill_bitwise_equal_on_one_and_two_ranks(shared_dir, rank_dir):
     ref, par, diffs = one_vs_two_ranks((SPILL, ["time.end=0.5", "time.output_interval=0.1"]), shared_dir, rank_dir)
     assert not diffs, "\n".join(diffs[:10])
-    assert "free_surface" in par.pipeline.names() and "outflow" in par.pipeline.names()
+    assert "outflow" in par.pipeline.names()
     removed = world.allgather(par.removed()[0])
     assert sum(removed) > 20 and min(removed) == 0  # only the strip at the open side loses particles
     assert owned_counts(par).min() > 0

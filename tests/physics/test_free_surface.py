@@ -36,7 +36,8 @@ def test_flat_surface_detected_exactly_on_the_top_row():
     inner = (fluid["x"] > dx) & (fluid["x"] < 1.0 - dx)
     on_top = (fluid["y"] > top - 0.5 * dx) & inner
     assert np.array_equal(fluid["surface"] > 0, on_top) and on_top.sum() == 18
-    assert "free_surface" in sim.pipeline.names()
+    # found in the setup and before each snapshot; in the step only when shifting reads it
+    assert "free_surface" in [st.name for st in sim.pipeline.setup] and "free_surface" not in sim.pipeline.names()
 
 
 def test_no_free_surface_stages_in_a_closed_box():
