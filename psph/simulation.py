@@ -97,13 +97,15 @@ class Simulation:
             if self.settle_pipeline is None:
                 self._setup()
         else:
-            s.P, s.i0, s.i1, s.nb = self.domain.distribute(restarts.restored_particles(restart, lay))
+            restored = restarts.restored_particles(restart, lay, outflow=self.free_surface)
+            s.P, s.i0, s.i1, s.nb = self.domain.distribute(restored)
             lay.release()
             restarts.check_scene(restart, scene)
             s.t, s.step = restart.time, restart.step
             self.outputs = restart.next_output
             self.pipeline.run(self.pipeline.setup, s)
             restarts.reimpose(restart, s, self.pipeline)
+            self._restore_removed(restart)
             self._check_limits()
 
     def _setup(self):
@@ -249,6 +251,21 @@ class Simulation:
             removed = self.comm.sum_array(self.removed())
             row.update(zip(OUTFLOW_COLUMNS, (int(round(removed[0])), removed[1], removed[2])))
         return row
+
+    def _restore_removed(self, restart):
+        """What had left through the open sides before the restart point, from the run's
+        diagnostics.csv (rank 0 carries it on; the others start their count at 0)."""
+        outflow = [st for st in self.pipeline.step if st.name == "outflow"]
+        rows = restart.diagnostics_rows
+        path = os.path.join(os.path.dirname(restart.path), "diagnostics.csv")
+        if not outflow or self.comm.rank != 0 or rows < 1 or not os.path.exists(path):
+            return
+        from psph.io.diagnostics import read_diagnostics
+
+        d = read_diagnostics(path)
+        if "removed_mass" in d and len(d["removed_mass"]) >= rows:
+            k = rows - 1
+            outflow[0].removed = [int(d["removed_particles"][k]), float(d["removed_mass"][k]), float(d["removed_energy"][k])]
 
     def _detect_surface(self):
         """The free-surface flags of the snapshot, when the step itself does not find them (it does

@@ -131,18 +131,23 @@ def _text(value):
     return value.decode("utf-8") if isinstance(value, bytes) else str(value)
 
 
-def restored_particles(point: RestartPoint, layout):
-    """Particles for the Simulation: the layout's set with the restored fields put back."""
-    from psph.particles import Particles
+def restored_particles(point: RestartPoint, layout, outflow=False):
+    """Particles for the Simulation: the layout's set with the restored fields put back. With
+    outflow (a free surface) fluid particles the run removed may be missing from the snapshot."""
+    from psph.particles import FLUID, Particles
 
     P0 = layout.materialise()
     f = point.fields
-    if len(f["id"]) != len(P0) or not np.array_equal(np.sort(P0["id"]), f["id"]):
+    order = np.argsort(P0["id"], kind="stable")
+    ids = P0["id"][order]
+    kept = np.isin(ids, f["id"])
+    gone_fluid = outflow and np.all(P0["kind"][order][~kept] == FLUID)
+    if kept.sum() != len(f["id"]) or not (kept.all() or gone_fluid):
         raise InputError(
             f"{point.path}: {step_name(point.index)} has {len(f['id'])} particles but this scene "
             f"makes {len(P0)}; restart with the scene (and --set values) that wrote it"
         )
-    order = np.argsort(P0["id"], kind="stable")
+    order = order[kept]
     if not np.array_equal(P0["kind"][order], f["kind"]):
         raise InputError(
             f"{point.path}: particle kinds differ from this scene's; restart with the scene that wrote the file"

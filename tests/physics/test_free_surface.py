@@ -122,3 +122,19 @@ def test_coarse_dam_break_front_follows_martin_moyce(tmp_path):
     assert err["err_max"] < 0.15
     assert err["err_late"] < 0.05
     assert all(r["err"] > -0.05 for r in rows if math.isfinite(r["err"]))
+
+
+def test_spill_restart_keeps_the_outflow_books(tmp_path):
+    """A restart continues the count of what left: the continued run's last row is the full run's."""
+    from psph.io.restart import load_restart
+    from psph.parallel import Comm
+    from psph.simulation import Simulation
+
+    full = tmp_path / "full"
+    simulation(scene("spill", "time.end=0.5"), full).run()
+    part = tmp_path / "part"
+    simulation(scene("spill", "time.end=0.4"), part).run()
+    Simulation(scene("spill", "time.end=0.5"), Comm(), out_dir=str(part), restart=load_restart(str(part))).run()
+    a, b = read_diagnostics(full / "diagnostics.csv"), read_diagnostics(part / "diagnostics.csv")
+    assert b["removed_particles"][-1] == a["removed_particles"][-1] > 0
+    assert b["removed_mass"][-1] == a["removed_mass"][-1]
