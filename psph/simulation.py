@@ -265,7 +265,11 @@ class Simulation:
         d = read_diagnostics(path)
         if "removed_mass" in d and len(d["removed_mass"]) >= rows:
             k = rows - 1
-            outflow[0].removed = [int(d["removed_particles"][k]), float(d["removed_mass"][k]), float(d["removed_energy"][k])]
+            outflow[0].removed = [
+                int(d["removed_particles"][k]),
+                float(d["removed_mass"][k]),
+                float(d["removed_energy"][k]),
+            ]
 
     def _detect_surface(self):
         """The free-surface flags of the snapshot, when the step itself does not find them (it does

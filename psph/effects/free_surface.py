@@ -68,7 +68,9 @@ class FreeSurface(Stage):
     def run(self, s):
         s.surface_normals = self.normals.views(s.i1 - s.i0)
         arrays = free_surface.DETECTION.arrays(s.P)
-        self.count = int(free_surface.detect_surface(s.i0, s.i1, s.nb, s.kp, self.threshold, arrays, *s.surface_normals))
+        self.count = int(
+            free_surface.detect_surface(s.i0, s.i1, s.nb, s.kp, self.threshold, arrays, *s.surface_normals)
+        )
 
 
 @effect("outflow", "positions", wanted=wanted, loops=("step",))

@@ -33,8 +33,11 @@ class Shifting(Stage):
         self.largest = 0.0  # largest shift of the last call on this rank
         self.at_surface = at_surface  # a free surface: shift along it only (flags of the free_surface stage)
         if at_surface:
-            self.fields = Fields(order=stabilisers.SHIFTING.order + ("surface",), writes=("x", "y"),
-                                 halo=stabilisers.SHIFTING.halo + ("surface",))
+            self.fields = Fields(
+                order=stabilisers.SHIFTING.order + ("surface",),
+                writes=("x", "y"),
+                halo=stabilisers.SHIFTING.halo + ("surface",),
+            )
 
     @classmethod
     def build(cls, ctx):

@@ -144,7 +144,7 @@ def number_density_rate(i0, i1, nb, kp, diffusion, fields):
     particles, the time derivative of the summation n_i = sum_j W_ij (boundary particles move
     with their own velocity, 0 for walls); plus, with diffusion = 2 delta h c0 > 0, the delta-SPH
     term of psph.physics.stabilisers (it reads n of the halo too); diffusion = (2 delta h c0,
-    g_x / c0^2, g_y / c0^2), the last two 0 but at a free surface (the hydrostatic correction). Boundary particles get 0: their n
-    comes from the wall condition. fields: the arrays of CONTINUITY."""
+    g_x / c0^2, g_y / c0^2), the last two 0 but at a free surface (the hydrostatic correction).
+    Boundary particles get 0: their n comes from the wall condition. fields: the arrays of CONTINUITY."""
     kind, x, y, vx, vy, n, dndt = fields
     _rate(i0, i1, nb, kp, (x, y), (diffusion, kind, vx, vy, n, dndt))

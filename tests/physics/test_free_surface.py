@@ -59,8 +59,15 @@ def test_surface_normals_point_out_of_the_pool():
 def test_shifting_keeps_surface_particles_on_the_surface():
     """Plain shifting pushes the top row out of the fluid (grad C points into it); at a free surface
     the shift keeps only its component along the surface."""
-    sim = simulation(builtin("still-pool", "particles.dx=0.05", "particles.density=summation",
-                             "stabilisers.delta_sph=0", "stabilisers.shifting=0.5"))
+    sim = simulation(
+        builtin(
+            "still-pool",
+            "particles.dx=0.05",
+            "particles.density=summation",
+            "stabilisers.delta_sph=0",
+            "stabilisers.shifting=0.5",
+        )
+    )
     s = sim.state
     P = s.P
     shifting = next(st for st in sim.pipeline.step if st.name == "shifting")
