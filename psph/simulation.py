@@ -20,16 +20,17 @@ import numpy as np
 
 import psph
 from psph.errors import BlowUp, Interrupted, OutputError, PsphError
-from psph.io.diagnostics import COLUMNS, DiagnosticsCSV
+from psph.io.diagnostics import COLUMNS, OUTFLOW_COLUMNS, DiagnosticsCSV
 from psph.io import restart as restarts
 from psph.io.rundir import RunDirectory
 from psph.io.safe_snapshots import SafeSnapshotWriter
 from psph.io.snapshots import step_name
 from psph.io.xdmf import write_xdmf
 from psph.parallel import Domain
-from psph.particles import BODY, FLUID, KIND_NAMES, SNAPSHOT_FIELDS, WALL
+from psph.particles import BODY, FLUID, KIND_NAMES, SNAPSHOT_FIELDS, SURFACE_FIELD, WALL
 from psph.physics import eos
 from psph.physics.integrate import CAUSES
+from psph.effects.free_surface import has_free_surface
 from psph.pipeline import State, build_pipeline, build_settle_pipeline, scene_physics
 from psph.scene import budget
 from psph.scene.layout import build_layout, geometry
@@ -73,6 +74,7 @@ class Simulation:
         kp = (kernel, lay.h, normalisation(kernel, 2, lay.h), support * support)
         self.state = State(scene, lay, self.domain, kp, law, par)
         self.physics = scene_physics(scene, lay)
+        self.free_surface = has_free_surface(scene)
         self.pipeline = build_pipeline(scene, lay, self.domain)
         self.stepping = self.pipeline  # the pipeline step() runs: the settling one while settling
         s = self.state
@@ -95,7 +97,8 @@ class Simulation:
             if self.settle_pipeline is None:
                 self._setup()
         else:
-            s.P, s.i0, s.i1, s.nb = self.domain.distribute(restarts.restored_particles(restart, lay))
+            restored = restarts.restored_particles(restart, lay, outflow=self.free_surface)
+            s.P, s.i0, s.i1, s.nb = self.domain.distribute(restored)
             lay.release()
             restarts.check_scene(restart, scene)
             s.t, s.step = restart.time, restart.step
@@ -108,6 +111,7 @@ class Simulation:
                 # the totals so far and the rates of the next half kick, once (the ranks' shares are summed)
                 k = len(ledger.totals)
                 ledger.totals[:], ledger.rates[:] = (saved[:k], saved[k:]) if comm.rank == 0 else (0.0, 0.0)
+            self._restore_removed(restart)
             self._check_limits()
 
     def _setup(self):
@@ -240,7 +244,7 @@ class Simulation:
         maxs = self.comm.max_array(
             [np.sqrt(vx * vx + vy * vy).max(initial=0.0), T.max(initial=-np.inf), -T.min(initial=np.inf)]
         )
-        return dict(
+        row = dict(
             time=s.t,
             step=s.step,
             dt=s.dt,
@@ -252,10 +256,50 @@ class Simulation:
             T_max=maxs[1],
             **({} if ledger is None else dict(zip(ledger.columns, (float(v) for v in sums[3:])))),
         )
+        if self.free_surface:
+            removed = self.comm.sum_array(self.removed())
+            row.update(zip(OUTFLOW_COLUMNS, (int(round(removed[0])), removed[1], removed[2])))
+        return row
+
+    def _restore_removed(self, restart):
+        """What had left through the open sides before the restart point, from the run's
+        diagnostics.csv (rank 0 carries it on; the others start their count at 0)."""
+        outflow = [st for st in self.pipeline.step if st.name == "outflow"]
+        rows = restart.diagnostics_rows
+        path = os.path.join(os.path.dirname(restart.path), "diagnostics.csv")
+        if not outflow or self.comm.rank != 0 or rows < 1 or not os.path.exists(path):
+            return
+        from psph.io.diagnostics import read_diagnostics
+
+        d = read_diagnostics(path)
+        if "removed_mass" in d and len(d["removed_mass"]) >= rows:
+            k = rows - 1
+            outflow[0].removed = [
+                int(d["removed_particles"][k]),
+                float(d["removed_mass"][k]),
+                float(d["removed_energy"][k]),
+            ]
+
+    def _detect_surface(self):
+        """The free-surface flags of the snapshot, when the step itself does not find them (it does
+        only when shifting needs them): the setup's detection stage on the state of now, whose cell
+        list the last step built (collective: it may refresh the halo)."""
+        if not self.free_surface or any(st.name == "free_surface" for st in self.pipeline.step):
+            return
+        stage = next(st for st in self.pipeline.setup if st.name == "free_surface")
+        self.pipeline.run([stage], self.state)
+
+    def removed(self) -> list:
+        """[particles, mass, thermal energy] that left this rank's strip through an open side so far."""
+        found = [st.removed for st in self.pipeline.step if hasattr(st, "removed")]
+        return [float(v) for v in found[0]] if found else [0.0, 0.0, 0.0]
 
     def snapshot_fields(self):
         s = self.state
-        return {f: s.P[f][s.owned()].copy() for f in SNAPSHOT_FIELDS + restarts.RESTART_FIELDS}
+        fields = {f: s.P[f][s.owned()].copy() for f in SNAPSHOT_FIELDS + restarts.RESTART_FIELDS}
+        if self.free_surface:
+            fields[SURFACE_FIELD] = s.P["surface"][s.owned()].copy()
+        return fields
 
     def pair_count(self):
         s = self.state
@@ -337,6 +381,7 @@ class Simulation:
             # the step's temperature stage ran before the last half kick: report T = U/cp of now
             P = s.P
             eos.temperature_from_energy(s.i0, s.i1, P["kind"], P["U"], P["cp"], P["T"])
+        self._detect_surface()
         row = self.diagnostics()
         for observer in observers:
             observer.output(self, self.outputs, row, checkpoint)
@@ -544,6 +589,7 @@ class DiagnosticsOutput(RunObserver):
         point = sim.restart
         ledger = sim.pipeline.ledger
         columns = COLUMNS + (ledger.columns if ledger is not None else ())
+        columns += OUTFLOW_COLUMNS if sim.free_surface else ()
 
         def start():
             self.csv = (

@@ -18,7 +18,9 @@ COLUMNS = (
     "T_min",
     "T_max",
 )
-_INTEGER_COLUMNS = {"step"}
+# a scene with a free surface adds what left through its open sides (psph.physics.free_surface)
+OUTFLOW_COLUMNS = ("removed_particles", "removed_mass", "removed_energy")
+_INTEGER_COLUMNS = {"step", "removed_particles"}
 
 
 def _format(column: str, value) -> str:

@@ -31,6 +31,7 @@ CASES = [
     ("builtin/cavity", _B / "cavity.toml", ()),
     ("builtin/cavity-boussinesq", _B / "cavity.toml", ("flow.buoyancy=boussinesq",)),
     ("builtin/cooling-slab", _B / "cooling-slab.toml", ()),
+    ("builtin/dam-break", _B / "dam-break.toml", ()),
     ("builtin/demo", _B / "demo.toml", ()),
     ("builtin/heated-box", _B / "heated-box.toml", SETTLE),
     ("builtin/pipe", _B / "pipe.toml", SETTLE),
@@ -38,6 +39,7 @@ CASES = [
     ("builtin/rayleigh-benard", _B / "rayleigh-benard.toml", ()),
     ("builtin/solid-conduction", _B / "solid-conduction.toml", ()),
     ("builtin/taylor-green", _B / "taylor-green.toml", ()),
+    ("builtin/still-pool", _B / "still-pool.toml", ()),
     ("test/buoyant-blob", _T / "buoyant-blob.toml", ()),
     ("test/channel-y", _T / "channel-y.toml", ()),
     ("test/conduction-halfplanes", _T / "conduction-halfplanes.toml", ()),
@@ -49,6 +51,7 @@ CASES = [
     ("test/rb-onset", _T / "rb-onset.toml", ()),
     ("test/shear-mode", _T / "shear-mode.toml", ()),
     ("test/slosh-small", _T / "slosh-small.toml", ()),
+    ("test/spill", _T / "spill.toml", ()),
     ("stability/conduction-dt", _S / "conduction-dt.toml", ()),
     ("stability/conductivity-jump", _S / "conductivity-jump.toml", ()),
     ("stability/gamma7-energy", _S / "gamma7-energy.toml", ()),
@@ -58,6 +61,16 @@ CASES = [
     ("option/delta-sph", _S / "tension-tank.toml", ("particles.density=continuity", "stabilisers.delta_sph=0.1")),
     ("option/hydrostatic-reference", _B / "demo.toml", ("physics.hydrostatic_reference=true",)),
     ("option/motion-off", _B / "demo.toml", ("physics.motion=false",)),
+    (
+        "option/surface-shifting",
+        _B / "still-pool.toml",
+        (
+            "particles.density=summation",
+            "stabilisers.delta_sph=0",
+            "stabilisers.shifting=0.5",
+            "checks.density_band=[0.3,2.0]",  # a summed n is short at the surface
+        ),
+    ),
 ]
 
 
