@@ -244,7 +244,8 @@ def parser(prog="psph"):
     p.add_argument("--no-progress", action="store_true", help="do not show progress")
     p = sub.add_parser(
         "measure",
-        help="measures of a run: Nusselt number, mid-line velocity maxima (cavity), decay rate (initial vortex), surge front (dam break)",
+        help="measures of a run: Nusselt number, mid-line velocity maxima (cavity), decay rate (initial vortex), "
+        "surge front (dam break)",
         description="Measure heated-cavity runs from their snapshots (psph.studies.measures): the "
         "Nusselt number at the hot and cold walls (heat flow of the SPH conduction pair term) and "
         "the velocity maxima on the mid-lines (kernel interpolation) in alpha/L, against de Vahl "
