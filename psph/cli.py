@@ -121,6 +121,11 @@ def parser(prog="psph"):
     p.add_argument("--field", default="T", choices=["T", "speed", "p", "rho"])
     p.add_argument("--step", type=int, default=-1, help="output index (default: last)")
     p.add_argument("--png", help="PNG path (default OUT/<field>_<step>.png); missing directories are created")
+    p.add_argument(
+        "--slice",
+        default=None,
+        help="a 3D run's plane to draw, AXIS=FRACTION of the material's extent (default z=0.5: the mid-plane)",
+    )
     p = sub.add_parser("bench", help="benchmark the heated-box step")
     p.add_argument(
         "--particles", default="40000", help="fluid particles; several sizes comma-separated print the O(N) table"
@@ -130,6 +135,13 @@ def parser(prog="psph"):
     p.add_argument("--repeat", type=_count(1), default=3, help="timed blocks of STEPS steps; the fastest counts")
     p.add_argument("--json", help="write the results as JSON here")
     p.add_argument("--np", type=_count(1), default=2, help="also run on this many ranks (1: one rank only)")
+    p.add_argument(
+        "--dim",
+        type=int,
+        choices=[2, 3],
+        default=2,
+        help="2: the heated-box step; 3: the same physics in a heated cube (demo-3d), PARTICLES = side^3",
+    )
     p.add_argument(
         "--peer",
         choices=["pysph"],
@@ -408,7 +420,7 @@ def cmd_check(args, comm):
             print(f"{k:>8}: {v}")
         print(f"{'total':>8}: {sim.n_total}")
         print(
-            f"material region {lay.extent[0]:.6g} m x {lay.extent[1]:.6g} m, dx = {lay.dx:.6g} m, "
+            f"material region {' x '.join(f'{L:.6g} m' for L in lay.extent)}, dx = {lay.dx:.6g} m, "
             f"h = {lay.h:.6g} m, wall layers = {lay.layers}"
         )
         if lay.periodic_x:
@@ -531,7 +543,7 @@ def cmd_plot(args, comm):
         return 0
     h5 = args.out if args.out.endswith(".h5") else os.path.join(args.out, "snapshots.h5")
     png = args.png or os.path.join(os.path.dirname(h5), f"{args.field}_{'last' if args.step < 0 else args.step}.png")
-    print(plot_snapshot(h5, png, field=args.field, index=args.step))
+    print(plot_snapshot(h5, png, field=args.field, index=args.step, slice_spec=args.slice))
     return 0
 
 

@@ -5,9 +5,9 @@ import numpy as np
 FLUID, WALL, BODY = 0, 1, 2
 # free-slip (symmetry) wall particles, by the direction of the wall normal: a neighbour sees their
 # velocity mirrored across the wall (tangential kept, normal reversed) instead of reversed (no-slip)
-SLIP_X, SLIP_Y = 3, 4
-SYMMETRY_WALLS = (SLIP_X, SLIP_Y)
-KIND_NAMES = {FLUID: "fluid", WALL: "wall", BODY: "body", SLIP_X: "wall", SLIP_Y: "wall"}
+SLIP_X, SLIP_Y, SLIP_Z = 3, 4, 5
+SYMMETRY_WALLS = (SLIP_X, SLIP_Y, SLIP_Z)
+KIND_NAMES = {FLUID: "fluid", WALL: "wall", BODY: "body", SLIP_X: "wall", SLIP_Y: "wall", SLIP_Z: "wall"}
 
 FLOAT_FIELDS = (
     "x",
@@ -39,6 +39,39 @@ DERIVED = tuple(f for f in ALL_FIELDS if f not in PERSISTENT)
 # What a snapshot holds (the output contract).
 SNAPSHOT_FIELDS = ("id", "kind", "x", "y", "vx", "vy", "rho", "p", "T", "U", "m")
 
+# 3D particles have the third component of every vector field, right after its y component (2D
+# particles have none of them: their stores and files are those of a 2D code).
+THIRD = {"y": "z", "vy": "vz", "ay": "az", "wall_vy": "wall_vz"}
+# vector fields as kernels take them: a tuple of 2 or 3 component arrays
+VECTORS = {
+    "r": ("x", "y", "z"),
+    "v": ("vx", "vy", "vz"),
+    "a": ("ax", "ay", "az"),
+    "wall_v": ("wall_vx", "wall_vy", "wall_vz"),
+}
+
+
+def with_third(names, dim: int) -> tuple:
+    """The field names `names` of a `dim`-dimensional particle set: in 3D each y component is followed
+    by its z component."""
+    if dim == 2:
+        return tuple(names)
+    return tuple(g for f in names for g in ((f, THIRD[f]) if f in THIRD else (f,)))
+
+
+class FieldSet:
+    """The field names of particles of one dimension (2D: the module constants above)."""
+
+    def __init__(self, dim: int):
+        self.dim = dim
+        self.all = with_third(ALL_FIELDS, dim)
+        self.persistent = with_third(PERSISTENT, dim)
+        self.derived = with_third(DERIVED, dim)
+        self.snapshot = with_third(SNAPSHOT_FIELDS, dim)
+
+
+FIELD_SETS = {2: FieldSet(2), 3: FieldSet(3)}
+
 
 def dtype_of(name):
     return INT_FIELDS.get(name, np.float64)
@@ -51,8 +84,16 @@ class Particles:
         self.arrays = arrays
 
     @classmethod
-    def empty(cls, n: int) -> "Particles":
-        return cls({f: np.zeros(n, dtype=dtype_of(f)) for f in ALL_FIELDS})
+    def empty(cls, n: int, dim: int = 2) -> "Particles":
+        return cls({f: np.zeros(n, dtype=dtype_of(f)) for f in FIELD_SETS[dim].all})
+
+    @property
+    def dim(self) -> int:
+        return 3 if "z" in self.arrays else 2
+
+    def vector(self, name) -> tuple:
+        """The component arrays of vector field `name` ("r", "v", "a", "wall_v"), 2 or 3 of them."""
+        return tuple(self.arrays[c] for c in VECTORS[name][: self.dim])
 
     def __getitem__(self, name):
         return self.arrays[name]
@@ -95,8 +136,9 @@ class ParticleStore:
 
     MARGIN = 1.15
 
-    def __init__(self):
-        self.arrays = {f: np.empty(0, dtype_of(f)) for f in ALL_FIELDS}
+    def __init__(self, dim: int = 2):
+        self.names = FIELD_SETS[dim].all
+        self.arrays = {f: np.empty(0, dtype_of(f)) for f in self.names}
 
     @property
     def capacity(self) -> int:
@@ -105,7 +147,7 @@ class ParticleStore:
     def reserve(self, n: int):
         if n > self.capacity:
             size = int(n * self.MARGIN) + 64
-            self.arrays = {f: np.empty(size, dtype_of(f)) for f in ALL_FIELDS}
+            self.arrays = {f: np.empty(size, dtype_of(f)) for f in self.names}
 
     def view(self, n: int) -> Particles:
         return Particles({f: a[:n] for f, a in self.arrays.items()})

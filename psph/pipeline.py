@@ -18,7 +18,7 @@ from types import SimpleNamespace
 
 from psph import effects
 from psph.effects import LOOPS, Context
-from psph.particles import DERIVED, FLUID
+from psph.particles import FIELD_SETS, FLUID, with_third
 from psph.physics import buoyancy, conduction, eos
 from psph.sph.kernels import lattice_laplacian_ratio
 
@@ -44,9 +44,9 @@ class State:
         self.stop_requested = 0  # signal number this rank caught (psph.simulation), 0: none
         self.stop = 0  # the largest one any rank caught, agreed in the timestep reduce
         self.c_max = 0.0  # largest sound speed on owned fluid, from the EOS stage
-        kernel, h_over_dx = kernel_params[0], scene["particles"]["h_over_dx"]
-        self.conduction_scale = 1.0 / lattice_laplacian_ratio(kernel, h_over_dx, conduction.ETA2_OVER_H2)
-        self.viscous_scale = 1.0 / lattice_laplacian_ratio(kernel, h_over_dx, 0.0)  # psph.physics.momentum
+        kernel, h_over_dx, dim = kernel_params[0], scene["particles"]["h_over_dx"], layout.dim
+        self.conduction_scale = 1.0 / lattice_laplacian_ratio(kernel, h_over_dx, conduction.ETA2_OVER_H2, dim)
+        self.viscous_scale = 1.0 / lattice_laplacian_ratio(kernel, h_over_dx, 0.0, dim)  # psph.physics.momentum
 
     def owned(self):
         return slice(self.i0, self.i1)
@@ -57,7 +57,10 @@ class Pipeline:
 
     def __init__(self, setup, step, domain):
         self.setup, self.step, self.domain = setup, step, domain
-        self.stale = set(DERIVED)
+        # in 3D every y component a stage names comes with its z component (psph.particles.with_third)
+        self.dim = domain.grid.dim
+        self.derived = FIELD_SETS[self.dim].derived
+        self.stale = set(self.derived)
         self.timers = {}
 
     def names(self):
@@ -72,15 +75,15 @@ class Pipeline:
 
     def run(self, stages, s):
         for st in stages:
-            need = [f for f in st.halo_reads if f in self.stale]
+            need = [f for f in with_third(st.halo_reads, self.dim) if f in self.stale]
             if need:
                 self._timed("halo_exchange", self.domain.update_halo, s.P, need)
                 self.stale.difference_update(need)
             self._timed(st.name, st.run, s)
             if st.rebuilds_halo:
-                self.stale = set(DERIVED)
+                self.stale = set(self.derived)
             else:
-                self.stale.update(st.writes)
+                self.stale.update(with_third(st.writes, self.dim))
 
 
 def scene_physics(scene, layout):

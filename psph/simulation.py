@@ -27,7 +27,7 @@ from psph.io.safe_snapshots import SafeSnapshotWriter
 from psph.io.snapshots import step_name
 from psph.io.xdmf import write_xdmf
 from psph.parallel import Domain
-from psph.particles import BODY, FLUID, KIND_NAMES, SNAPSHOT_FIELDS, WALL
+from psph.particles import BODY, FIELD_SETS, FLUID, KIND_NAMES, WALL, with_third
 from psph.physics import eos
 from psph.physics.integrate import CAUSES
 from psph.pipeline import State, build_pipeline, build_settle_pipeline, scene_physics
@@ -64,13 +64,14 @@ class Simulation:
         kernel = KERNELS[scene["particles"]["kernel"]]
         support = SUPPORT * geo.h
         x0, y0, x1, y1 = geo.box
-        self.grid = Grid(x0, y0, x1, y1, support, periodic_x=geo.periodic_x)
+        z0, z1 = geo.z_range if geo.dim == 3 else (None, None)
+        self.grid = Grid(x0, y0, x1, y1, support, periodic_x=geo.periodic_x, z0=z0, z1=z1)
         self.domain = Domain(comm, self.grid)
         # a fresh start builds only this rank's strip in full; a restart restores every particle first
         self.layout = build_layout(scene, select=self.domain.assign if restart is None else None)
         lay = self.layout
         law, par = eos.law_parameters(scene["eos"])
-        kp = (kernel, lay.h, normalisation(kernel, 2, lay.h), support * support)
+        kp = (kernel, lay.h, normalisation(kernel, lay.dim, lay.h), support * support)
         self.state = State(scene, lay, self.domain, kp, law, par)
         self.physics = scene_physics(scene, lay)
         self.pipeline = build_pipeline(scene, lay, self.domain)
@@ -226,12 +227,11 @@ class Simulation:
         s = self.state
         P, sl = s.P, s.owned()
         fl = P["kind"][sl] == FLUID
-        m, vx, vy = P["m"][sl][fl], P["vx"][sl][fl], P["vy"][sl][fl]
+        m = P["m"][sl][fl]
+        v2 = sum(c[sl][fl] * c[sl][fl] for c in P.vector("v"))
         U, T = P["U"][sl][fl], P["T"][sl][fl]
-        sums = self.comm.sum_array([0.5 * np.sum(m * (vx * vx + vy * vy)), np.sum(m * U), np.sum(m)])
-        maxs = self.comm.max_array(
-            [np.sqrt(vx * vx + vy * vy).max(initial=0.0), T.max(initial=-np.inf), -T.min(initial=np.inf)]
-        )
+        sums = self.comm.sum_array([0.5 * np.sum(m * v2), np.sum(m * U), np.sum(m)])
+        maxs = self.comm.max_array([np.sqrt(v2).max(initial=0.0), T.max(initial=-np.inf), -T.min(initial=np.inf)])
         return dict(
             time=s.t,
             step=s.step,
@@ -246,11 +246,12 @@ class Simulation:
 
     def snapshot_fields(self):
         s = self.state
-        return {f: s.P[f][s.owned()].copy() for f in SNAPSHOT_FIELDS + restarts.RESTART_FIELDS}
+        fields = FIELD_SETS[s.P.dim].snapshot + with_third(restarts.RESTART_FIELDS, s.P.dim)
+        return {f: s.P[f][s.owned()].copy() for f in fields}
 
     def pair_count(self):
         s = self.state
-        return self.comm.sum_int(count_pairs(s.nb, s.i0, s.i1, (s.P["x"], s.P["y"]), s.kp))
+        return self.comm.sum_int(count_pairs(s.nb, s.i0, s.i1, s.P.vector("r"), s.kp))
 
     # --- the run --------------------------------------------------------------------------
     def run(self, end_time=None):

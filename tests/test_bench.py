@@ -23,6 +23,14 @@ def test_measure_reports_throughput_pairs_memory_and_stages():
     assert {"neighbours", "density", "momentum+conduction"} <= set(r["kernels_ms"])
 
 
+def test_measure_in_3d_runs_the_heated_cube():
+    r = bench.measure(1000, 2, Comm.local(), dim=3)
+    assert r["scene"] == "demo-3d" and r["fluid_particles"] == 1000 and r["particles"] > 1000
+    # a 3D particle has ~5x the 2D neighbours at h/dx = 1.3: about 75 pairs inside the support
+    assert r["pairs_per_step"] > 40 * r["particles"]
+    assert {"neighbours", "density", "wall_pressure", "momentum+conduction"} <= set(r["kernels_ms"])
+
+
 def test_sizes_steps_and_table():
     assert bench.parse_sizes("10000,40000") == [10000, 40000]
     with pytest.raises(PsphError, match="--particles"):

@@ -74,6 +74,21 @@ def box_particles(dx=0.05, size=(1.0, 0.5), layers=2, seed=0, time=0.0):
     return {k: v[order] for k, v in fields.items()}
 
 
+def box_particles_3d(dx=0.05, size=(0.6, 0.4, 0.3), seed=0):
+    """A 3D lattice with a wall shell and a spherical body: box_particles' (x, y) fields on every plane
+    of z, with z and vz added, shuffled."""
+    planes = [box_particles(dx, size[:2], layers=2, seed=seed) for _ in range(int(round(size[2] / dx)) + 4)]
+    fields = {k: np.concatenate([p[k] for p in planes]) for k in planes[0]}
+    n_plane = len(planes[0]["id"])
+    fields["z"] = np.repeat((np.arange(len(planes)) - 1.5) * dx, n_plane)
+    fields["vz"] = 0.01 * np.cos(3 * fields["x"])
+    fields["id"] = fields["id"] + np.repeat(np.arange(len(planes)) * n_plane, n_plane)
+    fields["kind"][(fields["z"] < 0) | (fields["z"] > size[2])] = 1
+    fields["m"] = fields["m"] * dx
+    order = np.random.default_rng(seed).permutation(len(fields["id"]))
+    return {k: v[order] for k, v in fields.items()}
+
+
 def write_two_steps(path):
     writer = SnapshotWriter(path, OneRankComm(), SCENE, "0.1.0")
     writer.write(0, 0.0, 0, box_particles(seed=1))
@@ -212,6 +227,41 @@ def test_xdmf_references_existing_datasets(tmp_path):
                 assert int(item.get("Precision")) == f[dataset].dtype.itemsize
 
 
+def test_xdmf_of_a_3d_run_has_xyz_points(tmp_path):
+    path = tmp_path / "snapshots.h5"
+    writer = SnapshotWriter(path, OneRankComm(), SCENE, "0.1.0")
+    writer.write(0, 0.0, 0, box_particles_3d(seed=1))
+    root = ET.parse(write_xdmf(path, tmp_path / "snapshots.xdmf")).getroot()
+    (grid,) = root.find("./Domain/Grid").findall("Grid")
+    assert grid.find("Geometry").get("GeometryType") == "XYZ"
+    (xyz,) = grid.find("Geometry").findall("DataItem")
+    points_file, points_dataset = xyz.text.strip().split(":", 1)
+    with h5py.File(path, "r") as f, h5py.File(tmp_path / points_file, "r") as points:
+        n = f["Step#0/x"].shape[0]
+        assert xyz.get("Dimensions") == f"{n} 3" and points_dataset == "/Step#0/xyz"
+        np.testing.assert_array_equal(
+            points[points_dataset][()], np.c_[f["Step#0/x"][()], f["Step#0/y"][()], f["Step#0/z"][()]]
+        )
+        assert {a.get("Name") for a in grid.findall("Attribute")} == set(f["Step#0"]) - {"x", "y", "z"}
+
+
+def test_plot_of_a_3d_run_draws_a_plane(tmp_path):
+    from psph.io.plots import _sliced
+
+    path = tmp_path / "snapshots.h5"
+    SnapshotWriter(path, OneRankComm(), SCENE, "0.1.0").write(0, 0.0, 0, box_particles_3d())
+    fields, _ = read_snapshot(path)
+    plane, label = _sliced(fields, "y=0.5", 0.05)
+    assert label == "y = 0.225 m"  # the lattice plane nearest to half of the 0.4 m depth
+    assert np.all(np.abs(fields["y"][np.isin(fields["id"], plane["id"])] - 0.225) < 1e-9)
+    assert len(plane["id"]) == 16 * 10  # one whole plane of the 16 x 10 (x, z) lattice, walls included
+    np.testing.assert_array_equal(plane["y"], fields["z"][np.isin(fields["id"], plane["id"])])  # (x, z) drawn
+    for spec in ("z=0.5", "x=0"):
+        assert os.path.exists(plot_snapshot(path, tmp_path / f"{spec}.png", field="speed", slice_spec=spec))
+    with pytest.raises(InputError, match="--slice"):
+        plot_snapshot(path, tmp_path / "bad.png", slice_spec="z=1.5")
+
+
 def test_diagnostics_csv_round_trip(tmp_path):
     path = tmp_path / "diagnostics.csv"
     csv = DiagnosticsCSV(path)
@@ -284,7 +334,8 @@ def test_plot_grid_writes_png(tmp_path):
     assert os.path.getsize(png) > 1024
 
 
-def test_mpio_code_path_on_one_process(tmp_path, monkeypatch):
+@pytest.mark.parametrize("particles", [box_particles, box_particles_3d], ids=["2d", "3d"])
+def test_mpio_code_path_on_one_process(tmp_path, monkeypatch, particles):
     # The mpio writer with the parallel pieces swapped for serial ones, so its logic
     # (id placement, dataset dtypes, attrs order) runs in the plain venv too.
     import psph.io.snapshots as snapshots
@@ -297,7 +348,7 @@ def test_mpio_code_path_on_one_process(tmp_path, monkeypatch):
     gather = SnapshotWriter(gather_path, OneRankComm(), SCENE, "0.1.0", mode="gather")
     assert mpio.mode == "mpio"
     for index in range(2):
-        fields = box_particles(seed=index)
+        fields = particles(seed=index)
         mpio.write(index, 0.1 * index, index, fields)
         gather.write(index, 0.1 * index, index, fields)
     with h5py.File(mpio_path, "r") as a, h5py.File(gather_path, "r") as b:

@@ -31,12 +31,15 @@ if PVPYTHON is None:
     pytestmark = pytest.mark.skip(reason="pvpython not found (./run setup --paraview installs it)")
 
 
-@pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("paraview") / "demo"
+RUNS = {"demo": "0.2", "demo-3d": "0.4"}  # scene -> end time (a few outputs of each)
+
+
+@pytest.fixture(scope="module", params=list(RUNS))
+def run_dir(tmp_path_factory, request):
+    out = tmp_path_factory.mktemp("paraview") / request.param
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])))
     proc = subprocess.run(
-        [sys.executable, "-m", "psph", "demo", "--end-time", "0.2", "--out", str(out)],
+        [sys.executable, "-m", "psph", request.param, "--end-time", RUNS[request.param], "--out", str(out)],
         cwd=ROOT,
         env=env,
         capture_output=True,
@@ -73,9 +76,11 @@ def test_every_paraview_reader_opens_the_run(run_dir, reader, tmp_path):
     assert seen["times"] == pytest.approx([time for _, time, _, _ in complete], rel=1e-12, abs=0)
     last = f"Step#{complete[-1][0]}"
     with h5py.File(run_dir / "snapshots.h5", "r") as f:
-        x, y = f[last]["x"][()], f[last]["y"][()]
-        fields = set(f[last]) - {"x", "y"}
-    assert seen["points"] == len(x)
+        axes = [a for a in ("x", "y", "z") if a in f[last]]
+        coords = [f[last][a][()] for a in axes]
+        fields = set(f[last]) - set(axes)
+    assert seen["points"] == len(coords[0])
     assert set(seen["arrays"]) == fields
-    # the positions are the particles' own (not a fill value): bounds to float rounding, z = 0
-    assert seen["bounds"] == pytest.approx([x.min(), x.max(), y.min(), y.max(), 0.0, 0.0], abs=1e-12)
+    # the positions are the particles' own (not a fill value): bounds to float rounding (z = 0 in 2D)
+    bounds = [v for c in coords for v in (c.min(), c.max())] + ([0.0, 0.0] if len(axes) == 2 else [])
+    assert seen["bounds"] == pytest.approx(bounds, abs=1e-12)

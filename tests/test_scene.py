@@ -92,7 +92,7 @@ def test_unknown_key_without_close_match_lists_keys_and_home():
         (scene(time={"end": True}), "time.end", "expected a number, got true"),
         (scene(particles={"dx": {"a": 1}}), "particles.dx", "expected a number, got a table"),
         (scene(domain={"size": [1, "x"]}), "domain.size", "expected an array of 2 numbers"),
-        (scene(domain={"size": [1, 1, 1]}), "domain.size", "expected an array of 2 numbers"),
+        (scene(domain={"size": [1, 1, 1, 1]}), "domain.size", "expected an array of 2 numbers"),
         (scene(walls={"layers": 2.5}), "walls.layers", "expected an integer, got 2.5"),
         (scene(physics={"motion": "yes"}), "physics.motion", "expected true or false, got 'yes'"),
         (scene(walls=3), "walls", "expected a table, got 3"),

@@ -20,6 +20,4 @@ class Buoyancy(Stage):
 
     def run(self, s):
         P = s.P
-        buoyancy.boussinesq_acceleration(
-            s.i0, s.i1, P["kind"], self.beta, self.T0, self.gravity, P["T"], P["ax"], P["ay"]
-        )
+        buoyancy.boussinesq_acceleration(s.i0, s.i1, P["kind"], self.beta, self.T0, self.gravity, P["T"], P.vector("a"))

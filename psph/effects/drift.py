@@ -12,4 +12,4 @@ class Drift(Stage):
 
     def run(self, s):
         P = s.P
-        integrate.drift(s.i0, s.i1, P["kind"], s.dt, P["x"], P["y"], P["vx"], P["vy"])
+        integrate.drift(s.i0, s.i1, P["kind"], s.dt, P.vector("r"), P.vector("v"))

@@ -9,7 +9,7 @@ from psph.effects import Stage, effect
 from psph.physics import buoyancy, eos, relaxation
 from psph.physics.fields import Fields, combine
 
-SHIFTED = Fields(order=("x", "y", "p"), writes=("p",))  # relaxation.shift_pressure
+SHIFTED = Fields(order=("r", "p"), writes=("p",))  # relaxation.shift_pressure
 RESTORED = Fields(order=("kind", "rho", "ax", "ay"), writes=("ax", "ay"))  # relaxation.restore_hydrostatic_gradient
 
 
@@ -50,5 +50,5 @@ class HydrostaticRestore(HydrostaticReference):
     def run(self, s):
         super().run(s)
         relaxation.restore_hydrostatic_gradient(
-            s.i0, s.i1, s.P["kind"], self.rho_ref, self.gravity, s.P["rho"], s.P["ax"], s.P["ay"]
+            s.i0, s.i1, s.P["kind"], self.rho_ref, self.gravity, s.P["rho"], s.P.vector("a")
         )

@@ -26,7 +26,7 @@ class Kick(Stage):
     def run(self, s):
         P = s.P
         if self.motion:
-            integrate.kick_velocity(s.i0, s.i1, P["kind"], 0.5 * s.dt, P["vx"], P["vy"], P["ax"], P["ay"])
+            integrate.kick_velocity(s.i0, s.i1, P["kind"], 0.5 * s.dt, P.vector("v"), P.vector("a"))
         if self.heat:
             integrate.kick_energy(s.i0, s.i1, P["kind"], 0.5 * s.dt, P["U"], P["dUdt"])
         if self.number_density:

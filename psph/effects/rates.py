@@ -13,12 +13,14 @@ class Rates(Stage):
         self.terms = tuple(name for name, on in (("momentum", physics.motion), ("conduction", physics.heat)) if on)
         self.name = "+".join(self.terms)
         self.fields = rates.fields_of(self.terms)
-        self.scratch = GrowingBuffers(sum(rates.TERMS[t].scratch for t in self.terms))
+        self.scratch = None  # the terms' work arrays, made for the dimension of the first particles seen
 
     @classmethod
     def build(cls, ctx):
         return cls(ctx.physics)
 
     def run(self, s):
+        if self.scratch is None:
+            self.scratch = GrowingBuffers(sum(rates.TERMS[t].scratch_count(s.P.dim) for t in self.terms))
         scratch = self.scratch.views(len(s.P)) if self.scratch.count else ()
         rates.interaction_rates(s.i0, s.i1, s.nb, s.kp, self.terms, s.P, scratch, s, self.physics)

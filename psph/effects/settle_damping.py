@@ -21,4 +21,4 @@ class VelocityDamping(Stage):
         return cls(float(ctx.scene["initial"]["settle_tau"]))
 
     def run(self, s):
-        relaxation.damp_velocity(s.i0, s.i1, s.P["kind"], math.exp(-s.dt / self.tau), s.P["vx"], s.P["vy"])
+        relaxation.damp_velocity(s.i0, s.i1, s.P["kind"], math.exp(-s.dt / self.tau), s.P.vector("v"))

@@ -43,7 +43,7 @@ class TimeStep(Stage):
             if self.viscous:
                 lim["viscous"] = timestep.viscous_limit(self.const["viscous"], h, self.nu_max)
             lim["cfl"] = timestep.cfl_limit(self.const["cfl"], h, s.c_max)
-            a = momentum.max_acceleration(i0, i1, P["kind"], P["ax"], P["ay"])
+            a = momentum.max_acceleration(i0, i1, P["kind"], P.vector("a"))
             lim["force"] = timestep.force_limit(self.const["force"], h, a)
         if self.heat:
             f = timestep.conduction_limit_factor(i0, i1, P["kind"], P["rho"], P["cp"], P["kappa"])
@@ -54,7 +54,7 @@ class TimeStep(Stage):
         P = s.P
         if self.motion or not s.limits:
             s.static_limits = self.local_limits(s)
-        limits = (s.layout.bounds, self.band, self.motion, self.T_band)
+        limits = (s.layout.corners, self.band, self.motion, self.T_band)
         cause, pid = integrate.check_state(s.i0, s.i1, limits, integrate.CHECKED.arrays(P))
         code = -(float(cause) * 2.0**40 + float(max(pid, 0))) if cause else 0.0
         values = [s.static_limits[k] for k in timestep.LIMITS] + [code, -float(s.stop_requested)]

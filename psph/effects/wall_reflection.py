@@ -12,14 +12,26 @@ from psph.physics.fields import Fields
 from psph.scene.layout import NO_WALL_PARTICLES
 
 SIDES = ("left", "right", "bottom", "top")
+SIDES_3D = SIDES + ("front", "back")
 
 
 def closed_sides(scene) -> dict:
-    return {side: scene["walls"][side]["type"] not in NO_WALL_PARTICLES for side in SIDES}
+    sides = SIDES_3D if len(scene["domain"]["size"]) == 3 else SIDES
+    return {side: scene["walls"][side]["type"] not in NO_WALL_PARTICLES for side in sides}
 
 
 def bodies(scene) -> list:
-    return [(b["center"][0], b["center"][1], b["radius"]) for b in scene.get("bodies", [])]
+    """2D: (cx, cy, R) per circle; 3D: (cx, cy, cz, mask x, y, z, R), a sphere with mask (1, 1, 1), a
+    cylinder with 0 along its axis (psph.physics.boundaries.reflect_at_walls3)."""
+    if len(scene["domain"]["size"]) == 2:
+        return [(b["center"][0], b["center"][1], b["radius"]) for b in scene.get("bodies", [])]
+    out = []
+    for b in scene.get("bodies", []):
+        mask = [1.0, 1.0, 1.0]
+        if b["shape"] == "cylinder":
+            mask["xyz".index(b["axis"])] = 0.0
+        out.append(tuple(b["center"]) + tuple(mask) + (b["radius"],))
+    return out
 
 
 def wanted(ctx) -> bool:
@@ -34,14 +46,22 @@ class WallReflection(Stage):
     fields = Fields(order=("kind", "x", "y", "vx", "vy"), writes=("x", "y", "vx", "vy"))
 
     def __init__(self, faces, bodies):
-        self.faces = tuple(float(f) for f in faces)
-        self.bodies = np.array(bodies, dtype=np.float64).reshape(-1, 3)
+        self.three_d = isinstance(faces[0], tuple)  # 3D: (lower corner, upper corner)
+        self.faces = tuple(tuple(float(c) for c in f) if self.three_d else float(f) for f in faces)
+        self.bodies = np.array(bodies, dtype=np.float64).reshape(-1, 7 if self.three_d else 3)
         self.reflected = 0  # particles reflected on this rank so far
+        if self.three_d:
+            self.fields = Fields(order=("kind", "r", "v"), writes=("x", "y", "vx", "vy"))
 
     @classmethod
     def build(cls, ctx):
-        Lx, Ly = ctx.layout.extent
         closed = closed_sides(ctx.scene)
+        if ctx.layout.dim == 3:
+            pairs = (("left", "right"), ("bottom", "top"), ("front", "back"))
+            lower = tuple(0.0 if closed[lo] else -math.inf for lo, _ in pairs)
+            upper = tuple(L if closed[hi] else math.inf for L, (_, hi) in zip(ctx.layout.extent, pairs))
+            return cls((lower, upper), bodies(ctx.scene))
+        Lx, Ly = ctx.layout.extent
         faces = (
             0.0 if closed["left"] else -math.inf,
             Lx if closed["right"] else math.inf,
@@ -52,6 +72,11 @@ class WallReflection(Stage):
 
     def run(self, s):
         P = s.P
+        if self.three_d:
+            self.reflected += boundaries.reflect_at_walls3(
+                s.i0, s.i1, P["kind"], self.faces, self.bodies, *self.fields.arrays(P)[1:]
+            )
+            return
         self.reflected += boundaries.reflect_at_walls(
             s.i0, s.i1, P["kind"], self.faces, self.bodies, P["x"], P["y"], P["vx"], P["vy"]
         )

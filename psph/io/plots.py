@@ -2,7 +2,8 @@
 
 Uses matplotlib's object API with the Agg canvas only (no pyplot, no window), so it is safe
 on clusters and inside tests.  Particles are drawn as squares one particle spacing wide, so
-a field looks continuous at any particle count.
+a field looks continuous at any particle count. A 3D run is drawn as a plane slice one particle
+spacing thick (`slice`, e.g. "z=0.5": the lattice plane nearest to half the material's depth).
 """
 
 from __future__ import annotations
@@ -31,8 +32,49 @@ BODY_GREY = "0.45"
 DPI = 100
 
 
+DEFAULT_SLICE = "z=0.5"
+AXES = ("x", "y", "z")
+
+
+def parse_slice(text: str) -> tuple[str, float]:
+    """'z=0.5' -> ("z", 0.5): the axis normal to the plane and the plane's place as a fraction of the
+    material region's extent along it."""
+    from psph.errors import InputError
+
+    axis, _, value = str(text).partition("=")
+    try:
+        fraction = float(value)
+    except ValueError:
+        fraction = math.nan
+    if axis.strip() not in AXES or not 0.0 <= fraction <= 1.0:
+        raise InputError(
+            f"--slice: {text!r} is not AXIS=FRACTION with AXIS x, y or z and 0 <= FRACTION <= 1 (e.g. z=0.5)"
+        )
+    return axis.strip(), fraction
+
+
+def _sliced(fields, slice_spec, spacing):
+    """A 3D snapshot's particles in one lattice plane, with the two in-plane coordinates as x and y
+    (and the plane as the title's text); a 2D snapshot as it is."""
+    if "z" not in fields:
+        return fields, ""
+    axis, fraction = parse_slice(slice_spec or DEFAULT_SLICE)
+    c = np.asarray(fields[axis])
+    fluid = np.asarray(fields.get("kind", np.zeros(len(c)))) == FLUID
+    depth = float(c[fluid].max() + 0.5 * spacing) if np.any(fluid) else 0.0  # the material's extent
+    plane = (min(int(fraction * depth / spacing), max(int(round(depth / spacing)) - 1, 0)) + 0.5) * spacing
+    keep = np.abs(c - plane) < 0.5 * spacing
+    u, v = (a for a in AXES if a != axis)
+    out = {k: np.asarray(val)[keep] for k, val in fields.items()}
+    out["x"], out["y"] = np.asarray(fields[u])[keep], np.asarray(fields[v])[keep]
+    out["plane_axes"] = (u, v)
+    return out, f"{axis} = {plane:.4g} m"
+
+
 def _field_values(fields, field: str, path) -> np.ndarray:
     if field == "speed":
+        if "vz" in fields:
+            return np.sqrt(fields["vx"] ** 2 + fields["vy"] ** 2 + fields["vz"] ** 2)
         return np.hypot(fields["vx"], fields["vy"])
     if field not in fields:
         from psph.errors import InputError
@@ -59,11 +101,14 @@ def _scene_info(attrs, fields, path) -> tuple[str, float]:
     return name, spacing
 
 
-def _load(path, field, index):
+def _load(path, field, index, slice_spec=None):
     fields, attrs = read_snapshot(path, index)
+    name, spacing = _scene_info(attrs, fields, path)
+    fields, plane = _sliced(fields, slice_spec, spacing)
+    if plane:
+        name = f"{name}, {plane}"
     values = _field_values(fields, field, path)
     kind = np.asarray(fields.get("kind", np.zeros(len(values), dtype=np.int32)))
-    name, spacing = _scene_info(attrs, fields, path)
     return fields, attrs, values, kind, name, spacing
 
 
@@ -86,8 +131,9 @@ def _draw(ax, fields, values, kind, spacing, norm, cmap):
         ax.set_xlim(x.min() - pad, x.max() + pad)
         ax.set_ylim(y.min() - pad, y.max() + pad)
     ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    u, v = fields.get("plane_axes", ("x", "y"))
+    ax.set_xlabel(f"{u} [m]")
+    ax.set_ylabel(f"{v} [m]")
     return mappable, collections
 
 
@@ -128,9 +174,10 @@ def _style(field):
     return FIELD_STYLE.get(field, (field, "viridis"))
 
 
-def plot_snapshot(h5path, png_path, field="T", index=-1, title=None, vmin=None, vmax=None) -> str:
-    """PNG of one step (last complete by default); returns png_path."""
-    fields, attrs, values, kind, name, spacing = _load(h5path, field, index)
+def plot_snapshot(h5path, png_path, field="T", index=-1, title=None, vmin=None, vmax=None, slice_spec=None) -> str:
+    """PNG of one step (last complete by default); returns png_path. slice_spec: the plane a 3D run
+    is drawn in ("z=0.5" by default; see parse_slice)."""
+    fields, attrs, values, kind, name, spacing = _load(h5path, field, index, slice_spec)
     label, cmap = _style(field)
     norm = _norm([values[kind == FLUID]], vmin, vmax)
     # figure shaped like the domain (about 6 in wide), so little of it is blank

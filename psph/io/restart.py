@@ -31,7 +31,7 @@ import h5py
 import numpy as np
 
 from psph.errors import InputError
-from psph.particles import FLOAT_FIELDS
+from psph.particles import FLOAT_FIELDS, with_third
 from psph.timestep import LIMITS as LIMIT_NAMES
 from psph.io.snapshots import step_name, steps_in
 
@@ -103,13 +103,14 @@ def load_restart(out) -> RestartPoint:
                 )
             index, time, step, _ = steps[-1]
             group = f[step_name(index)]
-            missing = [k for k in RESTORED_FIELDS if k not in group]
+            restored = with_third(RESTORED_FIELDS, 3 if "z" in group else 2)
+            missing = [k for k in restored if k not in group]
             if missing:
                 raise InputError(
                     f"{path}: {step_name(index)} lacks the restart fields {', '.join(missing)} "
                     "(written by an older psph?); run the case from the start"
                 )
-            fields = {k: group[k][()] for k in RESTORED_FIELDS}
+            fields = {k: group[k][()] for k in restored}
             saved = group.attrs.get(LIMITS_ATTR)
             limits = None
             if saved is not None and len(saved) == len(LIMIT_NAMES):
@@ -148,7 +149,7 @@ def restored_particles(point: RestartPoint, layout):
             f"{point.path}: particle kinds differ from this scene's; restart with the scene that wrote the file"
         )
     P = P0.take(order)
-    for name in RESTORED_FIELDS:
+    for name in f:
         P[name][:] = f[name]
     return Particles(P.arrays)
 
@@ -164,7 +165,7 @@ def reimpose(point: RestartPoint, state, pipeline):
     """
     P, ids = state.P, point.fields["id"]
     where = np.searchsorted(ids, P["id"])
-    for name in RESTORED_FIELDS:
+    for name in point.fields:
         if name not in ("id", "kind"):
             P[name][:] = point.fields[name][where]
     if point.limits is not None:

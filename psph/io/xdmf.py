@@ -54,12 +54,19 @@ def _relative(path, start_file) -> str:
     return rel.replace(os.sep, "/")
 
 
+def _axes(group) -> tuple:
+    """The coordinate datasets of a step: x, y (and z in a 3D run)."""
+    return ("x", "y", "z") if "z" in group else ("x", "y")
+
+
 def _write_points(h5file, steps, h5path, points_file):
-    """One virtual dataset ``/Step#K/xy`` (N x 2) per step, columns from ``h5path``'s x and y."""
+    """One virtual dataset ``/Step#K/xy`` (N x 2; ``xyz``, N x 3, in 3D) per step, columns from
+    ``h5path``'s x, y (and z)."""
     temporary = points_file + ".tmp"
     with h5py.File(temporary, "w") as out:
         for group_name in steps:
-            x, y = h5file[group_name]["x"], h5file[group_name]["y"]
+            axes = _axes(h5file[group_name])
+            x = h5file[group_name]["x"]
             # a virtual source cannot pass through an external link: name the step's own file
             link = h5file.get(group_name, getlink=True)
             if isinstance(link, h5py.ExternalLink):
@@ -67,10 +74,10 @@ def _write_points(h5file, steps, h5path, points_file):
                 source, group_path = _relative(target, points_file), link.path.rstrip("/")
             else:
                 source, group_path = _relative(h5path, points_file), f"/{group_name}"
-            layout = h5py.VirtualLayout(shape=(x.shape[0], 2), dtype=x.dtype)
-            layout[:, 0] = h5py.VirtualSource(source, f"{group_path}/x", shape=x.shape, dtype=x.dtype)
-            layout[:, 1] = h5py.VirtualSource(source, f"{group_path}/y", shape=y.shape, dtype=y.dtype)
-            out.create_virtual_dataset(f"{group_name}/xy", layout)
+            layout = h5py.VirtualLayout(shape=(x.shape[0], len(axes)), dtype=x.dtype)
+            for k, axis in enumerate(axes):
+                layout[:, k] = h5py.VirtualSource(source, f"{group_path}/{axis}", shape=x.shape, dtype=x.dtype)
+            out.create_virtual_dataset(f"{group_name}/{''.join(axes)}", layout)
     os.replace(temporary, points_file)
 
 
@@ -106,14 +113,15 @@ def write_xdmf(h5path, xdmf_path) -> str:
                 NumberOfElements=str(n_particles),
                 NodesPerElement="1",
             )
-            geometry = ET.SubElement(grid, "Geometry", GeometryType="XY")
+            axes = "".join(_axes(group))
+            geometry = ET.SubElement(grid, "Geometry", GeometryType=axes.upper())
             xy = _data_item(h5name, group_name, "x", group["x"])
-            xy.set("Dimensions", f"{n_particles} 2")
-            xy.text = f"{points_name}:/{group_name}/xy"
+            xy.set("Dimensions", f"{n_particles} {len(axes)}")
+            xy.text = f"{points_name}:/{group_name}/{axes}"
             geometry.append(xy)
             written.append(group_name)
             for field in sorted(group):
-                if field in ("x", "y"):
+                if field in axes:
                     continue
                 attribute = ET.SubElement(grid, "Attribute", Name=field, AttributeType="Scalar", Center="Node")
                 attribute.append(_data_item(h5name, group_name, field, group[field]))

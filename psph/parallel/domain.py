@@ -1,6 +1,7 @@
 """Strip decomposition along x on the global cell grid, migration, halo exchange, load balance.
 
-Rank r owns the cell columns [edges[r], edges[r+1]). Because a cell is at least the kernel
+Rank r owns the cell columns [edges[r], edges[r+1]) (in 3D a column is a slab of cells: every y and
+z of one cx, see psph.sph.neighbours). Because a cell is at least the kernel
 support wide, a rank's halo is exactly the last column of its left neighbour and the first
 column of its right neighbour. Local arrays are laid out [left halo | owned | right halo],
 all sorted by (column, row, id), which is the global order: neighbour sums are therefore
@@ -21,11 +22,10 @@ import numpy as np
 from psph.errors import PsphError
 from numba import njit
 
-from psph.particles import ALL_FIELDS, DERIVED, PERSISTENT, GrowingBuffers, Particles, ParticleStore, dtype_of
-from psph.sph.neighbours import cell_coordinates, cell_starts, gather, moved_rows, permute_rows, sort_by_cell
+from psph.particles import FIELD_SETS, INT_FIELDS, GrowingBuffers, Particles, ParticleStore, dtype_of
+from psph.sph.neighbours import cell_starts, gather, moved_rows, permute_rows, sort_by_cell
 
-INT_NAMES = tuple(f for f in ALL_FIELDS if dtype_of(f) != np.float64)
-_EMPTY = Particles.empty(0)
+INT_NAMES = tuple(INT_FIELDS)
 
 
 def balanced_edges(column_counts: np.ndarray, size: int) -> np.ndarray:
@@ -128,6 +128,8 @@ class Domain:
 
     def __init__(self, comm, grid):
         self.comm, self.grid = comm, grid
+        self.fields = FIELD_SETS[grid.dim]
+        self._empty = Particles.empty(0, grid.dim)
         self.rank, self.size = comm.rank, comm.size
         self.periodic, self.period = grid.periodic_x, grid.period
         if self.periodic:  # a ring of strips; alone, a rank is its own neighbour on both sides
@@ -146,8 +148,8 @@ class Domain:
         self._send = (slice(0, 0), slice(0, 0))
         self._layout = (0, 0)
         # storage of the local particles and the work arrays of redistribute, reused every step
-        self.store = ParticleStore()
-        self._keys = GrowingBuffers(2, np.int64)  # cell column and row of the particles to sort
+        self.store = ParticleStore(grid.dim)
+        self._keys = GrowingBuffers(2, np.int64)  # cell column and (flattened) row of the particles to sort
         self._key_ids = GrowingBuffers(1, np.int64)
         self._order = GrowingBuffers(1, np.int64)
         self._sort_start = GrowingBuffers(1, np.int64)
@@ -174,20 +176,19 @@ class Domain:
         return np.searchsorted(self.edges, column, side="right") - 1
 
     def columns(self, P):
-        return self.cells(P["x"], P["y"])
+        return self.cells(self.grid.positions(P))
 
-    def cells(self, x, y):
-        """Global cell column and row of points (x, y)."""
-        cx = np.empty(len(x), np.int64)
-        cy = np.empty(len(x), np.int64)
-        g = self.grid
-        cell_coordinates(x, y, g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy, cx, cy)
+    def cells(self, pos):
+        """Global cell column and (flattened) row of points pos = (x, y[, z])."""
+        cx = np.empty(len(pos[0]), np.int64)
+        cy = np.empty(len(pos[0]), np.int64)
+        self.grid.keys(pos, cx, cy)
         return cx, cy
 
-    def assign(self, x, y) -> np.ndarray:
-        """Initial strips for particles at (x, y), the same arrays on every rank (the global
+    def assign(self, *pos) -> np.ndarray:
+        """Initial strips for particles at pos = (x, y[, z]), the same arrays on every rank (the global
         layout): sets the edges by particle count; returns the indices of this rank's particles."""
-        cx, _ = self.cells(x, y)
+        cx, _ = self.cells(pos)
         self.edges = balanced_edges(np.bincount(cx, minlength=self.grid.ncx), self.size)
         return np.nonzero(self.owner(cx) == self.rank)[0]
 
@@ -199,7 +200,7 @@ class Domain:
 
     def distribute(self, P_global: Particles):
         """Initial strips from a global particle set held identically on every rank."""
-        mine = self.assign(P_global["x"], P_global["y"])
+        mine = self.assign(*self.grid.positions(P_global))
         return self.redistribute(P_global if len(mine) == len(P_global) else P_global.take(mine))
 
     # --- migration, sorting, halo build ------------------------------------------------------
@@ -213,17 +214,17 @@ class Domain:
         (leaving,) = self._rows.views(len(owned))
         k = leaving_rows(cx, self.edges, self.rank, counts, leaving)
         leaving = leaving[:k]
-        recv = self.comm.alltoallv_rows(pack(owned, ALL_FIELDS, leaving), counts)
+        recv = self.comm.alltoallv_rows(pack(owned, self.fields.all, leaving), counts)
         if rebalancing:
             self.rebalance_moved += k
         else:
             self.migrated += k
-        self.migration_bytes += k * len(ALL_FIELDS) * 8
+        self.migration_bytes += k * len(self.fields.all) * 8
         cx[leaving] = -1
         if len(recv) == 0:
             return None
-        arrived = Particles.empty(len(recv))
-        unpack(recv, ALL_FIELDS, arrived)
+        arrived = Particles.empty(len(recv), self.grid.dim)
+        unpack(recv, self.fields.all, arrived)
         return arrived
 
     def redistribute(self, owned: Particles, rebalancing=False):
@@ -234,14 +235,14 @@ class Domain:
         ParticleStore, rewritten in place by the next call: `owned` may be a view of it.
         Nothing of particle size is allocated once the buffers have grown to fit.
         """
-        g, ncy = self.grid, self.grid.ncy
+        g, ncy = self.grid, self.grid.nrows
         lo, hi = int(self.edges[self.rank]), int(self.edges[self.rank + 1])
         n_src = len(owned)
         if self.periodic:
             wrap_periodic(owned["x"], g.x0, self.period)
         # cell keys of the owned particles, then of the arrivals after them
         key_cx, key_cy = self._keys.views(n_src)
-        cell_coordinates(owned["x"], owned["y"], g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy, key_cx, key_cy)
+        g.keys(g.positions(owned), key_cx, key_cy)
         arrived = self._exchange_leavers(owned, key_cx, rebalancing)
         n_arr = 0 if arrived is None else len(arrived)
         (key_id,) = self._key_ids.views(n_src + n_arr)
@@ -255,7 +256,7 @@ class Domain:
         order = order[:n]
         send_left = slice(0, int(start[ncy]))
         send_right = slice(int(start[(hi - lo - 1) * ncy]), n)
-        second = arrived if arrived is not None else _EMPTY
+        second = arrived if arrived is not None else self._empty
         left_halo, right_halo = self._exchange_halos(owned, second, order, send_left, send_right)
         n_left, n_right = len(left_halo), len(right_halo)
         i0, i1 = n_left, n_left + n
@@ -272,11 +273,11 @@ class Domain:
         if in_place and moved <= n // 4:
             if moved:
                 rows = rows[:moved]
-                for f in ALL_FIELDS:
+                for f in self.fields.all:
                     a = store.arrays[f][i0:i1]
                     permute_rows(a, order, rows, scratch.view(a.dtype)[:moved])
         else:
-            for f in ALL_FIELDS:
+            for f in self.fields.all:
                 dst = store.arrays[f][i0:i1]
                 src = owned[f]
                 if np.may_share_memory(src, dst):  # the usual case: owned is a view of the store
@@ -294,23 +295,21 @@ class Domain:
         self._layout = (i0, i1)
         self.halo_sizes = (n_left, n_right)
         if total > n:
-            unpack(left_halo, PERSISTENT, P, slice(0, i0))
-            unpack(right_halo, PERSISTENT, P, slice(i1, total))
+            unpack(left_halo, self.fields.persistent, P, slice(0, i0))
+            unpack(right_halo, self.fields.persistent, P, slice(i1, total))
             self._place_images(P)
-            for f in DERIVED:  # zero until update_halo refreshes them
+            for f in self.fields.derived:  # zero until update_halo refreshes them
                 P[f][:i0] = 0
                 P[f][i1:] = 0
         for part, column in ((slice(0, i0), lo - 1), (slice(i1, total), hi)):
             if part.stop > part.start:
-                cell_coordinates(
-                    P["x"][part], P["y"][part], g.x0, g.y0, 1.0 / g.cell, g.ncx, g.ncy, nb_cx[part], nb_cy[part]
-                )
+                g.keys(tuple(c[part] for c in g.positions(P)), nb_cx[part], nb_cy[part])
                 nb_cx[part] = column  # a halo is one column (virtual, -1 or ncx, across a periodic seam)
         col_lo = lo - 1 if self.left >= 0 else lo
         col_hi = hi + 1 if self.right >= 0 else hi
         (cell_start,) = self._local_start.views((col_hi - col_lo) * ncy + 1)
         cell_starts(nb_cx, nb_cy, col_lo, col_hi - col_lo, ncy, cell_start)
-        nb = (nb_cx, nb_cy, cell_start, col_lo, col_hi - col_lo, ncy)
+        nb = (nb_cx, nb_cy, cell_start, col_lo, col_hi - col_lo, ncy) + g.nb_tail
         return P, i0, i1, nb
 
     def _rows_of_store(self, owned: Particles, row: int) -> bool:
@@ -334,11 +333,11 @@ class Domain:
     def _exchange_halos(self, first, second, order, send_left, send_right):
         """My first column (rows send_left of the new order) goes left, my last column right, with
         the persistent fields; returns the (left halo, right halo) rows received, in one round."""
-        width = len(PERSISTENT)
+        width = len(self.fields.persistent)
         if self.size == 1 and not self.periodic:
             return np.empty((0, width)), np.empty((0, width))
         to_left, to_right = (
-            pack_ordered(first, second, PERSISTENT, order[sl]) if dest >= 0 else None
+            pack_ordered(first, second, self.fields.persistent, order[sl]) if dest >= 0 else None
             for sl, dest in ((send_left, self.left), (send_right, self.right))
         )
         return self._swap_with_neighbours(to_left, to_right, width, tag=8)

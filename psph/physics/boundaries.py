@@ -25,16 +25,37 @@ compressed rows: in the coarse heated box that doubled the peak density error (0
 import math
 
 from numba import njit
+from numba.extending import overload
 
-from psph.particles import FLUID, SLIP_X, SLIP_Y
+from psph.particles import FLUID, SLIP_X, SLIP_Y, SLIP_Z
 from psph.physics.fields import Fields
 from psph.physics.eos import density_of
 from psph.sph.kernels import kernel_w
 from psph.sph.pairs import pair_loop, pair_term
+from psph.sph.vectors import add, at, dot, put, scaled, vector_kernel, zero
+
+
+def wall_velocity(kind, sv, sw):
+    """The velocity of a boundary particle of `kind` from the kernel-weighted fluid velocity sum sv
+    and weight sw: reversed (no slip), or, on a symmetry wall, reversed along its normal only."""
+
+
+@overload(wall_velocity, jit_options=dict(cache=True, _nrt=False))
+def _wall_velocity(kind, sv, sw):
+    if len(sv) == 2:
+        return lambda kind, sv, sw: (
+            -sv[0] / sw if kind != SLIP_Y else sv[0] / sw,
+            -sv[1] / sw if kind != SLIP_X else sv[1] / sw,
+        )
+    return lambda kind, sv, sw: (
+        -sv[0] / sw if kind != SLIP_Y and kind != SLIP_Z else sv[0] / sw,
+        -sv[1] / sw if kind != SLIP_X and kind != SLIP_Z else sv[1] / sw,
+        -sv[2] / sw if kind != SLIP_X and kind != SLIP_Y else sv[2] / sw,
+    )
 
 
 # wall condition, gathered from the fluid around each boundary particle;
-# data = (law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy)
+# data = (law, par, gravity, kind, v, m, n, rho, rho0, T, p, wall_v); v, wall_v, gravity: 2 or 3 components
 @pair_term
 def _is_boundary(i, data):
     return data[3][i] != FLUID
@@ -47,37 +68,34 @@ def _is_fluid(j, data):
 
 @pair_term
 def _wall_start(i, owned, kp, data):
-    return 0.0, 0.0, 0.0, 0.0, 0.0
+    return 0.0, 0.0, zero(data[2]), 0.0
 
 
 @pair_term
 def _wall_pair(acc, li, j, d, r2, kp, data):
     kernel, h, sigma, support2, inv_h = kp
-    law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy = data
-    sw, sp, sv_x, sv_y, sT = acc
+    law, par, gravity, kind, v, m, n, rho, rho0, T, p, wall_v = data
+    sw, sp, sv, sT = acc
     w = kernel_w(kernel, (r2**0.5) * inv_h, sigma)
     return (
         sw + w,
-        sp + (p[j] + rho[j] * (gravity[0] * d[0] + gravity[1] * d[1])) * w,
-        sv_x + vx[j] * w,
-        sv_y + vy[j] * w,
+        sp + (p[j] + rho[j] * dot(gravity, d)) * w,
+        add(sv, scaled(w, at(v, j))),
         sT + T[j] * w,
     )
 
 
 @pair_term
 def _wall_finish(i, acc, data):
-    law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy = data
-    sw, sp, sv_x, sv_y, sT = acc
+    law, par, gravity, kind, v, m, n, rho, rho0, T, p, wall_v = data
+    sw, sp, sv, sT = acc
     if sw > 0.0:
         p[i] = sp / sw
-        wall_vx[i] = -sv_x / sw if kind[i] != SLIP_Y else sv_x / sw  # a symmetry wall keeps the
-        wall_vy[i] = -sv_y / sw if kind[i] != SLIP_X else sv_y / sw  # tangential component
+        put(wall_v, i, wall_velocity(kind[i], sv, sw))  # a symmetry wall keeps the tangential components
         rho[i] = density_of(law, par, p[i], rho0[i], sT / sw)
     else:
         p[i] = 0.0
-        wall_vx[i] = 0.0
-        wall_vy[i] = 0.0
+        put(wall_v, i, zero(sv))
         rho[i] = rho0[i]
     n[i] = rho[i] / m[i]
     return 0.0
@@ -96,18 +114,18 @@ _wall_condition = pair_loop(
 
 
 WALL_CONDITION = Fields(
-    order=("kind", "x", "y", "vx", "vy", "m", "n", "rho", "rho0", "T", "p", "wall_vx", "wall_vy"),
+    order=("kind", "r", "v", "m", "n", "rho", "rho0", "T", "p", "wall_v"),
     writes=("p", "rho", "n", "wall_vx", "wall_vy"),
     halo=("p", "rho", "vx", "vy", "T"),
 )
 
 
-@njit(cache=True)
+@vector_kernel
 def wall_pressure(i0, i1, nb, kp, law, par, gravity, fields):
     """Boundary p, n, rho and no-slip velocity on owned boundary particles (reads fluid only);
     fields: the arrays of WALL_CONDITION."""
-    kind, x, y, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy = fields
-    _wall_condition(i0, i1, nb, kp, (x, y), (law, par, gravity, kind, vx, vy, m, n, rho, rho0, T, p, wall_vx, wall_vy))
+    kind, r, v, m, n, rho, rho0, T, p, wall_v = fields
+    _wall_condition(i0, i1, nb, kp, r, (law, par, gravity, kind, v, m, n, rho, rho0, T, p, wall_v))
 
 
 @njit(cache=True)
@@ -154,6 +172,45 @@ def reflect_at_walls(i0, i1, kind, faces, bodies, x, y, vx, vy):
                 if vn < 0.0:
                     vx[i] -= vn * nx
                     vy[i] -= vn * ny
+                hit = True
+        if hit:
+            count += 1
+    return count
+
+
+@vector_kernel
+def reflect_at_walls3(i0, i1, kind, faces, bodies, r, v):
+    """reflect_at_walls in 3D: faces = (lower corner, upper corner) of the closed faces (+-inf where
+    open); bodies: (k, 7) array of (centre x, y, z, mask x, y, z, R), a sphere with mask (1, 1, 1), a
+    cylinder along an axis with that axis's mask 0. Returns how many particles were reflected."""
+    lower, upper = faces
+    count = 0
+    for i in range(i0, i1):
+        if kind[i] != FLUID:
+            continue
+        hit = False
+        for k in range(3):
+            c, crossed = _mirrored(r[k][i], lower[k], upper[k])
+            if crossed:
+                r[k][i] = c
+                v[k][i] = 0.0
+                hit = True
+        for b in range(bodies.shape[0]):
+            R = bodies[b, 6]
+            d0 = (r[0][i] - bodies[b, 0]) * bodies[b, 3]
+            d1 = (r[1][i] - bodies[b, 1]) * bodies[b, 4]
+            d2 = (r[2][i] - bodies[b, 2]) * bodies[b, 5]
+            dist = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            if dist < R and dist > 0.0:
+                n = (d0 / dist, d1 / dist, d2 / dist)
+                push = 2.0 * (R - dist)
+                vn = 0.0
+                for k in range(3):
+                    r[k][i] += push * n[k]
+                    vn += v[k][i] * n[k]
+                if vn < 0.0:
+                    for k in range(3):
+                        v[k][i] -= vn * n[k]
                 hit = True
         if hit:
             count += 1

@@ -13,18 +13,16 @@ physics.gravity acts as well (the full Boussinesq force).
 The stage runs after the rates pass and adds the buoyancy to the owned fluid accelerations.
 """
 
-from numba import njit
-
 from psph.particles import FLUID
+from psph.sph.vectors import add, at, put, scaled, vector_kernel
 
 
 def parameters(scene) -> tuple | None:
-    """(beta, T0, (gx, gy)) of the scene's Boussinesq force, or None when it has none."""
+    """(beta, T0, g) of the scene's Boussinesq force, or None when it has none."""
     b = scene["physics"].get("boussinesq")
     if not b or not b.get("beta") or not scene["physics"]["motion"]:
         return None
-    gx, gy = (float(g) for g in scene["physics"]["gravity"])
-    return float(b["beta"]), float(b["T0"]), (gx, gy)
+    return float(b["beta"]), float(b["T0"]), tuple(float(g) for g in scene["physics"]["gravity"])
 
 
 def uniform_gravity(scene) -> tuple:
@@ -32,16 +30,14 @@ def uniform_gravity(scene) -> tuple:
     physics.gravity, or nothing when a Boussinesq force absorbs it into the pressure."""
     g = tuple(float(v) for v in scene["physics"]["gravity"])
     if parameters(scene) is not None and not scene["physics"]["boussinesq"].get("hydrostatic", False):
-        return (0.0, 0.0)
+        return (0.0,) * len(g)
     return g
 
 
-@njit(cache=True)
-def boussinesq_acceleration(i0, i1, kind, beta, T0, gravity, T, ax, ay):
+@vector_kernel
+def boussinesq_acceleration(i0, i1, kind, beta, T0, gravity, T, a):
     """a_i += -beta (T_i - T0) g on owned fluid particles (after the rates pass set a_i)."""
-    gx, gy = gravity
     for i in range(i0, i1):
         if kind[i] == FLUID:
             f = -beta * (T[i] - T0)
-            ax[i] += f * gx
-            ay[i] += f * gy
+            put(a, i, add(at(a, i), scaled(f, gravity)))

@@ -72,7 +72,7 @@ def _pair(F, d, r2, li, j, data):
 
 
 @pair_term
-def _zero():
+def _zero(data):
     return 0.0
 
 

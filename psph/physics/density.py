@@ -7,6 +7,7 @@ from psph.physics.fields import Fields
 from psph.physics.stabilisers import density_diffusion_pair
 from psph.sph.kernels import kernel_f, kernel_w
 from psph.sph.pairs import pair_loop, pair_term
+from psph.sph.vectors import at, dot, sub, vector_kernel
 
 
 # --- summation: n_i = sum_j W_ij, each pair once (W_ij added to both particles); data = (n,)
@@ -52,20 +53,20 @@ _summation = pair_loop(
 )
 
 
-SUMMATION = Fields(order=("x", "y", "n"), writes=("n",), halo=("x", "y"))
+SUMMATION = Fields(order=("r", "n"), writes=("n",), halo=("x", "y"))
 
 
-@njit(cache=True)
+@vector_kernel
 def number_density(i0, i1, nb, kp, fields):
     """n_i = sum over all neighbours j (self included) of W(r_ij), on owned particles.
 
     The left halo [0, i0) takes part as the lower particle of its pairs with owned ones
     (psph.sph.pairs.each_pair_once), so only owned entries are written. fields: the arrays of SUMMATION.
     """
-    x, y, n = fields
+    r, n = fields
     for i in range(i0, i1):
         n[i] = 0.0
-    _summation(i0, i1, nb, kp, (x, y), (n,))
+    _summation(i0, i1, nb, kp, r, (n,))
 
 
 MASS_DENSITY = Fields(order=("m", "n", "rho"), writes=("rho",))
@@ -77,7 +78,7 @@ def mass_density(i0, i1, m, n, rho):
         rho[i] = m[i] * n[i]
 
 
-# --- continuity: dn_i/dt gathered over all neighbours; data = (diffusion, kind, vx, vy, n, dndt)
+# --- continuity: dn_i/dt gathered over all neighbours; data = (diffusion, kind, v, n, dndt)
 @pair_term
 def _is_fluid(i, data):
     return data[1][i] == FLUID
@@ -85,7 +86,7 @@ def _is_fluid(i, data):
 
 @pair_term
 def _rate_skip(i, data):
-    data[5][i] = 0.0
+    data[4][i] = 0.0
 
 
 @pair_term
@@ -96,10 +97,10 @@ def _rate_start(i, owned, kp, data):
 @pair_term
 def _rate_pair(total, li, j, d, r2, kp, data):
     kernel, h, sigma, support2, inv_h = kp
-    diffusion, kind, vx, vy, n, dndt = data
+    diffusion, kind, v, n, dndt = data
     i = li
     F = kernel_f(kernel, (r2**0.5) * inv_h, sigma, h)
-    total += ((vx[i] - vx[j]) * d[0] + (vy[i] - vy[j]) * d[1]) * F
+    total += dot(sub(at(v, i), at(v, j)), d) * F
     if diffusion > 0.0:
         total += density_diffusion_pair(diffusion, F, n[i], n[j])
     return total
@@ -107,7 +108,7 @@ def _rate_pair(total, li, j, d, r2, kp, data):
 
 @pair_term
 def _rate_finish(i, total, data):
-    data[5][i] = total
+    data[4][i] = total
     return 0.0
 
 
@@ -129,15 +130,15 @@ _rate = pair_loop(
 )
 
 
-CONTINUITY = Fields(order=("kind", "x", "y", "vx", "vy", "n", "dndt"), writes=("dndt",), halo=("x", "y", "vx", "vy"))
+CONTINUITY = Fields(order=("kind", "r", "v", "n", "dndt"), writes=("dndt",), halo=("x", "y", "vx", "vy"))
 
 
-@njit(cache=True)
+@vector_kernel
 def number_density_rate(i0, i1, nb, kp, diffusion, fields):
     """particles.density = "continuity": dn_i/dt = sum_j (v_i - v_j) . grad_i W_ij on owned fluid
     particles, the time derivative of the summation n_i = sum_j W_ij (boundary particles move
     with their own velocity, 0 for walls); plus, with diffusion = 2 delta h c0 > 0, the delta-SPH
     term of psph.physics.stabilisers (it reads n of the halo too). Boundary particles get 0: their n
     comes from the wall condition. fields: the arrays of CONTINUITY."""
-    kind, x, y, vx, vy, n, dndt = fields
-    _rate(i0, i1, nb, kp, (x, y), (diffusion, kind, vx, vy, n, dndt))
+    kind, r, v, n, dndt = fields
+    _rate(i0, i1, nb, kp, r, (diffusion, kind, v, n, dndt))

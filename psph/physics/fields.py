@@ -8,6 +8,8 @@ drift apart. (tests/test_code_rules.py checks each kernel unpacks its tuple in t
 
 from dataclasses import dataclass
 
+from psph.particles import VECTORS
+
 
 @dataclass(frozen=True)
 class Fields:
@@ -15,13 +17,22 @@ class Fields:
     writes: tuple = ()  # what it changes (entries of owned particles)
     halo: tuple = ()  # what it reads of halo particles (refreshed before it runs when stale)
 
+    # An entry of `order` may be a vector field ("r", "v", "a", "wall_v" of psph.particles.VECTORS): the
+    # kernel gets the tuple of its 2 or 3 component arrays; writes and halo name the 2D components
+    # ("x", "y"), to which the pipeline adds the z component in 3D (psph.particles.with_third).
+
     def __post_init__(self):
-        unknown = [f for f in self.writes + self.halo if f not in self.order]
+        unknown = [f for f in self.writes + self.halo if f not in self.components]
         if unknown:
             raise ValueError(f"fields {unknown} declared written or read in the halo but not taken by the kernel")
 
+    @property
+    def components(self) -> tuple:
+        """The particle fields the kernel takes (vector fields as their components)."""
+        return tuple(c for f in self.order for c in (VECTORS[f] if f in VECTORS else (f,)))
+
     def arrays(self, P) -> tuple:
-        return tuple(P[f] for f in self.order)
+        return tuple(P.vector(f) if f in VECTORS else P[f] for f in self.order)
 
 
 def combine(*declarations: Fields) -> Fields:

@@ -5,6 +5,7 @@ from numba import njit
 
 from psph.particles import FLUID
 from psph.physics.fields import Fields
+from psph.sph.vectors import add, at, finite, inside, put, scaled, vector_kernel
 
 # Blow-up causes reported by check_state (0 = all good).
 CAUSES = {
@@ -17,12 +18,11 @@ CAUSES = {
 }
 
 
-@njit(cache=True)
-def kick_velocity(i0, i1, kind, dt_half, vx, vy, ax, ay):
+@vector_kernel
+def kick_velocity(i0, i1, kind, dt_half, v, a):
     for i in range(i0, i1):
         if kind[i] == FLUID:
-            vx[i] += dt_half * ax[i]
-            vy[i] += dt_half * ay[i]
+            put(v, i, add(at(v, i), scaled(dt_half, at(a, i))))
 
 
 @njit(cache=True)
@@ -40,40 +40,41 @@ def kick_number_density(i0, i1, kind, dt_half, n, dndt):
             n[i] += dt_half * dndt[i]
 
 
-@njit(cache=True)
-def drift(i0, i1, kind, dt, x, y, vx, vy):
+@vector_kernel
+def drift(i0, i1, kind, dt, r, v):
     for i in range(i0, i1):
         if kind[i] == FLUID:
-            x[i] += dt * vx[i]
-            y[i] += dt * vy[i]
+            put(r, i, add(at(r, i), scaled(dt, at(v, i))))
 
 
-CHECKED = Fields(order=("kind", "id", "x", "y", "vx", "vy", "U", "T", "rho", "rho0"))
+CHECKED = Fields(order=("kind", "id", "r", "v", "U", "T", "rho", "rho0"))
 
 
-@njit(cache=True)
+@vector_kernel
 def check_state(i0, i1, limits, fields):
     """Return (cause, particle id) of the first bad owned fluid particle, (0, -1) if none.
 
-    limits = (box, band, check_density, T_band); fields: the arrays of CHECKED.
+    limits = (box, band, check_density, T_band), box = (lower corner, upper corner); fields: the
+    arrays of CHECKED.
     T_band is the range of the initial and boundary temperatures widened by its own width:
     conduction obeys a maximum principle, so leaving it can only mean an unstable step.
     """
     box, band, check_density, T_band = limits
-    kind, id, x, y, vx, vy, U, T, rho, rho0 = fields
-    x0, y0, x1, y1 = box
+    kind, id, r, v, U, T, rho, rho0 = fields
+    lower, upper = box
     lo, hi = band
     T_lo, T_hi = T_band
     for i in range(i0, i1):
         if kind[i] != FLUID:
             continue
-        if not (np.isfinite(x[i]) and np.isfinite(y[i]) and np.isfinite(vx[i]) and np.isfinite(vy[i])):
+        ri = at(r, i)
+        if not (finite(ri) and finite(at(v, i))):
             return 1, id[i]
         if not np.isfinite(U[i]):
             return 2, id[i]
         if not (T[i] >= T_lo and T[i] <= T_hi):
             return 5, id[i]
-        if x[i] < x0 or x[i] > x1 or y[i] < y0 or y[i] > y1:
+        if not inside(lower, upper, ri):
             return 3, id[i]
         if check_density:
             ratio = rho[i] / rho0[i]

@@ -33,8 +33,8 @@ def _pair_link(F, d, r2, li, j, data):
     return TERM_PAIR(F, d, r2, li[0], j, data[0]), NEXT_PAIR(F, d, r2, li[1], j, data[1])  # noqa: F821
 
 
-def _zero_link():
-    return TERM_ZERO(), NEXT_ZERO()  # noqa: F821
+def _zero_link(data):
+    return TERM_ZERO(data[0]), NEXT_ZERO(data[1])  # noqa: F821
 
 
 def _add_link(acc, c):
@@ -90,7 +90,7 @@ def _load(i, data):
 
 
 def _start(i, owned, kp, data):
-    return TERMS_ZERO()  # noqa: F821
+    return TERMS_ZERO(data[1])  # noqa: F821
 
 
 def _pair(li, j, d, r2, kp, data):
@@ -143,10 +143,11 @@ def interaction_rates(i0, i1, nb, kp, names: tuple, P, scratch, state, physics):
     data, k = [], 0
     for name in names:
         term = TERMS[name]
-        data.append((term.fields.arrays(P), tuple(scratch[k : k + term.scratch]), term.constants(state, physics)))
-        k += term.scratch
+        count = term.scratch_count(P.dim)
+        data.append((term.fields.arrays(P), tuple(scratch[k : k + count]), term.constants(state, physics)))
+        k += count
     for name, d in zip(names, data):
         TERMS[name].prepare(i0, i1, d)
-    rates_pass(names)(i0, i1, nb, kp, (P["x"], P["y"]), (P["kind"], nest(data)))
+    rates_pass(names)(i0, i1, nb, kp, P.vector("r"), (P["kind"], nest(data)))
     for name, d in zip(names, data):
         TERMS[name].complete(i0, i1, d)

@@ -19,36 +19,30 @@
 All kernels are per particle (owned range only), so they split over ranks bit for bit.
 """
 
-from numba import njit
-
 from psph.particles import FLUID
+from psph.sph.vectors import at, dot, put, scaled, sub, vector_kernel
 
 
-@njit(cache=True)
-def damp_velocity(i0, i1, kind, factor, vx, vy):
+@vector_kernel
+def damp_velocity(i0, i1, kind, factor, v):
     """v *= factor on owned fluid particles (settling)."""
     for i in range(i0, i1):
         if kind[i] == FLUID:
-            vx[i] *= factor
-            vy[i] *= factor
+            put(v, i, scaled(factor, at(v, i)))
 
 
-@njit(cache=True)
-def shift_pressure(i0, i1, sign, p_c, rho_ref, gravity, centre, x, y, p):
+@vector_kernel
+def shift_pressure(i0, i1, sign, p_c, rho_ref, gravity, centre, r, p):
     """p += sign * p_h(r) on all owned particles (material and boundary): sign -1 before the
     momentum pass, +1 after it (snapshots and the wall condition see the absolute pressure)."""
-    gx, gy = gravity
-    cx, cy = centre
     for i in range(i0, i1):
-        p[i] += sign * (p_c + rho_ref * (gx * (x[i] - cx) + gy * (y[i] - cy)))
+        p[i] += sign * (p_c + rho_ref * dot(gravity, sub(at(r, i), centre)))
 
 
-@njit(cache=True)
-def restore_hydrostatic_gradient(i0, i1, kind, rho_ref, gravity, rho, ax, ay):
+@vector_kernel
+def restore_hydrostatic_gradient(i0, i1, kind, rho_ref, gravity, rho, a):
     """a_i += -(rho_ref / rho_i) g on owned fluid: the exact -grad(p_h)/rho the pair sum no longer has."""
-    gx, gy = gravity
     for i in range(i0, i1):
         if kind[i] == FLUID:
             f = rho_ref / rho[i]
-            ax[i] -= f * gx
-            ay[i] -= f * gy
+            put(a, i, sub(at(a, i), scaled(f, gravity)))

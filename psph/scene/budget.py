@@ -39,6 +39,8 @@ def estimate_particles(scene) -> dict:
     from psph.scene.layout import NO_WALL_PARTICLES, wall_layers
 
     dx = float(scene["particles"]["dx"])
+    if len(scene["domain"]["size"]) == 3:
+        return _estimate_particles_3d(scene, dx, wall_layers(scene), NO_WALL_PARTICLES)
     Lx, Ly = scene["domain"]["size"]
     nx, ny, L = _nearest(Lx, dx), _nearest(Ly, dx), wall_layers(scene)
     walls = scene["walls"]
@@ -53,6 +55,27 @@ def estimate_particles(scene) -> dict:
         body += int(math.ceil(math.pi * (R * R - inner * inner) / (dx * dx)))
     fluid = max(0, int(round(nx * ny - disc)))
     return dict(fluid=fluid, wall=wall, body=body, total=fluid + wall + body)
+
+
+def _estimate_particles_3d(scene, dx, L, no_particles) -> dict:
+    """estimate_particles of a 3D scene: the walls fill the padded box around the material box."""
+    n = [_nearest(s, dx) for s in scene["domain"]["size"]]
+    walls = scene["walls"]
+    pairs = (("left", "right"), ("bottom", "top"), ("front", "back"))
+    padded = [k + L * sum(walls[s]["type"] not in no_particles for s in sides) for k, sides in zip(n, pairs)]
+    wall = math.prod(padded) - math.prod(n)
+    body = solid = 0.0
+    for b in scene.get("bodies", []):
+        R, inner = float(b["radius"]), max(0.0, float(b["radius"]) - L * dx)
+        if b["shape"] == "sphere":
+            volume, hollow = 4.0 / 3.0 * math.pi * R**3, 4.0 / 3.0 * math.pi * inner**3
+        else:
+            length = scene["domain"]["size"]["xyz".index(b["axis"])]
+            volume, hollow = math.pi * R * R * length, math.pi * inner * inner * length
+        solid += volume / dx**3
+        body += math.ceil((volume - hollow) / dx**3)
+    fluid = max(0, int(round(math.prod(n) - solid)))
+    return dict(fluid=fluid, wall=int(wall), body=int(body), total=fluid + int(wall) + int(body))
 
 
 def machine_memory() -> tuple[float, float]:
@@ -113,6 +136,40 @@ def _lattice_rows(scene, dx):
         yield x.ravel(), y.ravel()
 
 
+def _check_geometry_3d(scene, dx) -> list:
+    """check_geometry of a 3D scene: a body must reach into the material box; a region that covers no
+    lattice particle is a warning."""
+    from psph.scene.layout import AXES, region_mask3
+
+    extent = [_nearest(L, dx) * dx for L in scene["domain"]["size"]]
+    box = " x ".join(f"[0, {L:g}]" for L in extent)
+    for i, b in enumerate(scene.get("bodies", [])):
+        R = float(b["radius"])
+        skip = AXES[b["axis"]] if b["shape"] == "cylinder" else -1
+        if any(c + R <= 0 or c - R >= L for k, (c, L) in enumerate(zip(b["center"], extent)) if k != skip):
+            raise SceneError(
+                f"bodies[{i}].center",
+                f"the body (centre {b['center']!r}, radius {R:g} m) lies outside the material region {box} m; "
+                "move it inside domain.size",
+            )
+    regions = scene["initial"]["regions"]
+    covered = [0] * len(regions)
+    n = [_nearest(L, dx) for L in scene["domain"]["size"]]
+    axes = [(np.arange(k) + 0.5) * dx for k in n]
+    for k0 in range(0, n[2], max(1, BLOCK_POINTS // (n[0] * n[1]))):
+        zs = axes[2][k0 : k0 + max(1, BLOCK_POINTS // (n[0] * n[1]))]
+        pos = tuple(c.ravel() for c in np.meshgrid(axes[0], axes[1], zs, indexing="ij"))
+        for k, region in enumerate(regions):
+            covered[k] = covered[k] or int(np.any(region_mask3(region, pos)))
+        if all(covered):
+            break
+    return [
+        f"initial.regions[{k}]: covers no particle of the lattice (dx = {dx:g} m) inside {box} m; it has no effect"
+        for k, c in enumerate(covered)
+        if not c
+    ]
+
+
 def check_geometry(scene) -> list:
     """Bodies and regions that cannot mean what they say: a body outside the material region, too
     small to hold a lattice particle, or overlapping another body is an error (SceneError naming it);
@@ -120,6 +177,8 @@ def check_geometry(scene) -> list:
     from psph.scene.layout import region_mask, wall_layers
 
     dx = float(scene["particles"]["dx"])
+    if len(scene["domain"]["size"]) == 3:
+        return _check_geometry_3d(scene, dx)
     Lx, Ly = (_nearest(L, dx) * dx for L in scene["domain"]["size"])
     L = wall_layers(scene)
     bodies = scene.get("bodies", [])
@@ -330,7 +389,7 @@ def boundary_weight(scene, limit: str) -> float:
     psph.sph.kernels.lattice_diffusion_limit): conduction: 2 beside a perfect reservoir (a fixed-T wall
     or body without kappa), 2 k_w / (k + k_w) beside one of conductivity k_w; viscous: 2 beside any
     no-slip wall or body (its particles carry the mirrored velocity)."""
-    walls = [scene["walls"][s] for s in ("left", "right", "bottom", "top")]
+    walls = [w for s, w in scene["walls"].items() if isinstance(w, dict)]
     bodies = scene.get("bodies", [])
     if limit == "viscous":
         return 2.0 if bodies or any(w["type"] in ("adiabatic", "fixed") for w in walls) else 1.0
@@ -351,7 +410,11 @@ def stability_limit(scene, limit: str) -> float:
     p = scene["particles"]
     eta2 = ETA2_OVER_H2 if limit == "conduction" else 0.0
     return lattice_diffusion_limit(
-        KERNELS[p["kernel"]], float(p["h_over_dx"]), eta2, round(boundary_weight(scene, limit), 6)
+        KERNELS[p["kernel"]],
+        float(p["h_over_dx"]),
+        eta2,
+        round(boundary_weight(scene, limit), 6),
+        len(scene["domain"]["size"]),
     )
 
 

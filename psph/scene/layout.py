@@ -11,14 +11,30 @@ selects are built in full: the positions of all particles decide the strips (`se
 scene-wide facts the pipeline needs (counts, temperature range, largest conductivity and
 viscosity) are reduced group by group, and only the selected rows get their initial fields. No
 rank ever holds the whole scene at full size.
+
+In 3D (domain.size = [Lx, Ly, Lz]) the lattice is cubic, [0, nx dx] x [0, ny dx] x [0, nz dx]; the
+walls are `layers` lattice planes outside each of the six faces: left/right (x), bottom/top (y) and
+front/back (z = 0 and z = Lz). The x walls own the edges and corners they share with the others, the
+y walls those they share with the z walls. Bodies are spheres or cylinders along an axis.
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields as dataclass_fields
 
 import numpy as np
 
-from psph.particles import ALL_FIELDS, BODY, FLUID, SLIP_X, SLIP_Y, SYMMETRY_WALLS, WALL, Particles, dtype_of
+from psph.particles import (
+    BODY,
+    FIELD_SETS,
+    FLUID,
+    SLIP_X,
+    SLIP_Y,
+    SYMMETRY_WALLS,
+    WALL,
+    Particles,
+    dtype_of,
+    with_third,
+)
 from psph.sph.kernels import KERNELS, SUPPORT, lattice_number_density
 
 # What the layout keeps of each selected particle; the rest of a particle follows from these.
@@ -37,11 +53,22 @@ class Geometry:
     ny: int
     n0: float  # lattice number density, mass = rho0 / n0
     periodic_x: bool = False  # x is periodic with period nx dx (no left and right walls)
+    nz: int = 0  # lattice layers along z of a 3D scene (0: a 2D scene)
+
+    @property
+    def dim(self) -> int:
+        return 3 if self.nz else 2
 
     @property
     def extent(self) -> tuple:
-        """(Lx, Ly) of the material region actually filled."""
-        return (self.nx * self.dx, self.ny * self.dx)
+        """(Lx, Ly[, Lz]) of the material region actually filled."""
+        return (self.nx * self.dx, self.ny * self.dx) + ((self.nz * self.dx,) if self.nz else ())
+
+    @property
+    def z_range(self) -> tuple:
+        """(z0, z1) of a 3D scene's box, walls included."""
+        pad = self.layers * self.dx
+        return (-pad, self.nz * self.dx + pad)
 
     @property
     def box(self) -> tuple:
@@ -49,6 +76,15 @@ class Geometry:
         pad = self.layers * self.dx
         xpad = 0.0 if self.periodic_x else pad
         return (-xpad, -pad, self.nx * self.dx + xpad, self.ny * self.dx + pad)
+
+    @property
+    def corners(self) -> tuple:
+        """(lower, upper) corners of the bounds: ((x0, y0), (x1, y1))."""
+        x0, y0, x1, y1 = self.bounds
+        if self.nz:
+            z0, z1 = self.z_range
+            return (x0, y0, z0), (x1, y1, z1)
+        return (x0, y0), (x1, y1)
 
     @property
     def bounds(self) -> tuple:
@@ -83,8 +119,8 @@ class Layout(Geometry):
         if self.initial is None:
             raise RuntimeError("layout was released: build_layout(scene) again for the initial state")
         src = self.initial
-        P = Particles.empty(len(src)) if out is None else out
-        for f in ALL_FIELDS:
+        P = Particles.empty(len(src), self.dim) if out is None else out
+        for f in FIELD_SETS[self.dim].all:
             if f in src.arrays:
                 P[f][:] = src[f]
             elif out is not None:
@@ -115,7 +151,35 @@ def wall_layers(scene) -> int:
     return layers if layers > 0 else int(math.ceil(SUPPORT * p["h_over_dx"] - 1e-9))
 
 
-def region_mask(region, x, y):
+AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def _across(pos, center, axis=None):
+    """Squared distance of points pos from center, leaving out the component along `axis` (a cylinder)."""
+    skip = AXES.get(axis, -1)
+    return sum((c - c0) ** 2 for k, (c, c0) in enumerate(zip(pos, center)) if k != skip)
+
+
+def region_mask3(region, pos):
+    """Points pos = (x, y, z) inside a 3D region."""
+    shape = region["shape"]
+    if shape == "box":
+        inside = np.ones(pos[0].shape, bool)
+        for c, lo, hi in zip(pos, region["lower"], region["upper"]):
+            inside &= (c >= lo) & (c <= hi)
+        return inside
+    if shape in ("sphere", "cylinder"):
+        return (
+            _across(pos, region["center"], region.get("axis") if shape == "cylinder" else None) <= region["radius"] ** 2
+        )
+    if shape == "half-space":
+        return sum((c - p) * n for c, p, n in zip(pos, region["point"], region["normal"])) > 0.0
+    raise ValueError(f"unknown region shape {shape!r}")
+
+
+def region_mask(region, x, y, z=None):
+    if z is not None:
+        return region_mask3(region, (x, y, z))
     shape = region["shape"]
     if shape == "box":
         (ax, ay), (bx, by) = region["lower"], region["upper"]
@@ -137,19 +201,26 @@ def _lattice(i0, i1, j0, j1, dx):
     return ((i.ravel() + 0.5) * dx, (j.ravel() + 0.5) * dx)
 
 
+def _lattice3(ranges, dx):
+    i, j, k = np.meshgrid(*(np.arange(a, b) for a, b in ranges), indexing="ij")
+    return tuple((c.ravel() + 0.5) * dx for c in (i, j, k))
+
+
 def geometry(scene) -> Geometry:
     p = scene["particles"]
     dx = float(p["dx"])
-    Lx, Ly = scene["domain"]["size"]
+    size = scene["domain"]["size"]
+    dim = len(size)
     kernel = KERNELS[p["kernel"]]
     return Geometry(
         dx,
         p["h_over_dx"] * dx,
         wall_layers(scene),
-        max(1, int(round(Lx / dx))),
-        max(1, int(round(Ly / dx))),
-        lattice_number_density(kernel, p["h_over_dx"]) / dx**2,
+        max(1, int(round(size[0] / dx))),
+        max(1, int(round(size[1] / dx))),
+        lattice_number_density(kernel, p["h_over_dx"], dim) / dx**dim,
         periodic_x(scene),
+        max(1, int(round(size[2] / dx))) if dim == 3 else 0,
     )
 
 
@@ -158,15 +229,96 @@ class _Group:
     """Particles of one kind and origin: positions, and how their initial fields follow from them."""
 
     kind: int
-    x: np.ndarray
-    y: np.ndarray
-    fields: object  # (x, y) -> (T, {property: values})
+    pos: tuple  # (x, y[, z])
+    fields: object  # pos -> (T, {property: values})
+
+
+def _material(scene):
+    """The initial fields of material particles at pos: regions apply in order (later wins)."""
+    mat = scene["material"]
+    T0 = float(scene["initial"]["T"])
+
+    def material(pos):
+        props = {k: np.full(pos[0].shape, float(mat[k])) for k in PROPERTIES}
+        T = np.full(pos[0].shape, T0)
+        for region in scene["initial"].get("regions", []):
+            mask = region_mask(region, *pos)
+            T[mask] = region["T"]
+            for k in props:
+                if region.get(k) is not None:
+                    props[k][mask] = region[k]
+        return T, props
+
+    return material
+
+
+def _wall_fields(scene, side):
+    """(kind, fields) of the wall particles of one side."""
+    spec, mat = scene["walls"][side], scene["material"]
+    fixed = spec["type"] == "fixed"
+    kappa = _boundary_kappa(spec.get("kappa")) if fixed else 0.0
+    kind = WALL if spec["type"] != "symmetry" else SLIP_X if side in ("left", "right") else SLIP_Y
+    return kind, _uniform(mat, spec["T"] if fixed else float(scene["initial"]["T"]), kappa)
+
+
+def _body_fields(scene, body):
+    return _uniform(scene["material"], float(body["T"]), _boundary_kappa(body.get("kappa")))
+
+
+SIDES_3D = {  # side -> (axis, which end)
+    "left": (0, 0),
+    "right": (0, 1),
+    "bottom": (1, 0),
+    "top": (1, 1),
+    "front": (2, 0),
+    "back": (2, 1),
+}
+
+
+def _groups3(scene, geo) -> list:
+    dx, layers = geo.dx, geo.layers
+    counts = (geo.nx, geo.ny, geo.nz)
+    pos = _lattice3([(0, n) for n in counts], dx)
+    keep = np.ones(pos[0].shape, bool)
+    bodies = []
+    for body in scene.get("bodies", []):
+        R = body["radius"]
+        r = np.sqrt(_across(pos, body["center"], body.get("axis") if body["shape"] == "cylinder" else None))
+        shell = keep & (r < R) & (r >= R - layers * dx)
+        bodies.append((tuple(c[shell] for c in pos), body))
+        keep &= r >= R
+    groups = [_Group(FLUID, tuple(c[keep] for c in pos), _material(scene))]
+    walls = scene["walls"]
+    for side, (axis, end) in SIDES_3D.items():
+        if walls[side]["type"] in NO_WALL_PARTICLES:
+            continue
+        # the wall's own axis: its layers; an earlier axis: the material range; a later one: padded
+        # by the walls there (a wall owns the edges it shares with the walls of later axes)
+        ranges = []
+        for b, n in enumerate(counts):
+            if b == axis:
+                ranges.append((-layers, 0) if end == 0 else (n, n + layers))
+            elif b < axis:
+                ranges.append((0, n))
+            else:
+                lo_side, hi_side = (s for s, (a, _) in SIDES_3D.items() if a == b)
+                ranges.append(
+                    (
+                        0 if walls[lo_side]["type"] == "open" else -layers,
+                        n + (0 if walls[hi_side]["type"] == "open" else layers),
+                    )
+                )
+        kind, fields = _wall_fields(scene, side)
+        groups.append(_Group(kind, _lattice3(ranges, dx), fields))
+    for bpos, body in bodies:
+        groups.append(_Group(BODY, bpos, _body_fields(scene, body)))
+    return groups
 
 
 def _groups(scene, geo) -> list:
+    if geo.nz:
+        return _groups3(scene, geo)
     dx, layers, nx, ny = geo.dx, geo.layers, geo.nx, geo.ny
-    mat = scene["material"]
-    T0 = float(scene["initial"]["T"])
 
     xs, ys = _lattice(0, nx, 0, ny, dx)
     keep = np.ones(xs.shape, bool)
@@ -178,19 +330,7 @@ def _groups(scene, geo) -> list:
         bodies.append((xs[shell], ys[shell], body))
         keep &= r >= R
 
-    def material(x, y):
-        # per-particle properties from regions (later regions win)
-        props = {k: np.full(x.shape, float(mat[k])) for k in PROPERTIES}
-        T = np.full(x.shape, T0)
-        for region in scene["initial"].get("regions", []):
-            mask = region_mask(region, x, y)
-            T[mask] = region["T"]
-            for k in props:
-                if region.get(k) is not None:
-                    props[k][mask] = region[k]
-        return T, props
-
-    groups = [_Group(FLUID, xs[keep], ys[keep], material)]
+    groups = [_Group(FLUID, (xs[keep], ys[keep]), _material(scene))]
 
     walls = scene["walls"]
     sides = {  # lattice index ranges (i0, i1, j0, j1) of each wall's layers
@@ -212,27 +352,25 @@ def _groups(scene, geo) -> list:
             if walls["top"]["type"] == "open":
                 ok &= wy < ny * dx
             wx, wy = wx[ok], wy[ok]
-        fixed = spec["type"] == "fixed"
-        kappa = _boundary_kappa(spec.get("kappa")) if fixed else 0.0
-        kind = WALL if spec["type"] != "symmetry" else SLIP_X if side in ("left", "right") else SLIP_Y
-        groups.append(_Group(kind, wx, wy, _uniform(mat, spec["T"] if fixed else T0, kappa)))
+        kind, fields = _wall_fields(scene, side)
+        groups.append(_Group(kind, (wx, wy), fields))
     for bx, by, body in bodies:
-        groups.append(_Group(BODY, bx, by, _uniform(mat, float(body["T"]), _boundary_kappa(body.get("kappa")))))
+        groups.append(_Group(BODY, (bx, by), _body_fields(scene, body)))
     return groups
 
 
 def build_layout(scene, select=None) -> Layout:
-    """The scene's layout. select(x, y) -> ascending indices of the particles to build in full
-    (x, y: the positions of every particle in id order); default all."""
+    """The scene's layout. select(x, y[, z]) -> ascending indices of the particles to build in full
+    (x, y, z: the positions of every particle in id order); default all."""
     geo = geometry(scene)
     groups = _groups(scene, geo)
     counts = {k: 0 for k in (FLUID, WALL, BODY)}
     T_lo, T_hi, kappa_fluid, mu_max, nu_fluid, rho0_fluid = math.inf, -math.inf, 0.0, 0.0, 0.0, set()
     for g in groups:  # the scene-wide facts, one group at a time
-        if len(g.x) == 0:
+        if len(g.pos[0]) == 0:
             continue
-        counts[WALL if g.kind in SYMMETRY_WALLS else g.kind] += len(g.x)
-        T, props = g.fields(g.x, g.y)
+        counts[WALL if g.kind in SYMMETRY_WALLS else g.kind] += len(g.pos[0])
+        T, props = g.fields(g.pos)
         T_lo, T_hi = min(T_lo, float(T.min())), max(T_hi, float(T.max()))
         mu_max = max(mu_max, float(props["mu"].max()))
         if g.kind == FLUID:
@@ -244,38 +382,35 @@ def build_layout(scene, select=None) -> Layout:
     if select is None:
         rows = np.arange(total)
     else:
-        rows = np.asarray(select(np.concatenate([g.x for g in groups]), np.concatenate([g.y for g in groups])))
-    initial = {f: np.empty(len(rows), dtype_of(f)) for f in INITIAL_FIELDS}
+        rows = np.asarray(select(*(np.concatenate([g.pos[k] for g in groups]) for k in range(geo.dim))))
+    axes = ("x", "y", "z")[: geo.dim]
+    initial = {f: np.empty(len(rows), dtype_of(f)) for f in with_third(INITIAL_FIELDS, geo.dim)}
     initial["id"][:] = rows
     start = 0
     for g in groups:
-        k0, k1 = np.searchsorted(rows, [start, start + len(g.x)])
+        k0, k1 = np.searchsorted(rows, [start, start + len(g.pos[0])])
         mine = rows[k0:k1] - start
-        x, y = g.x[mine], g.y[mine]
-        T, props = g.fields(x, y)
+        pos = tuple(c[mine] for c in g.pos)
+        T, props = g.fields(pos)
         sl = slice(k0, k1)
         initial["kind"][sl] = g.kind
-        initial["x"][sl], initial["y"][sl], initial["T"][sl] = x, y, T
+        initial["T"][sl] = T
+        for axis, c in zip(axes, pos):
+            initial[axis][sl] = c
         for k, v in props.items():
             initial[k][sl] = v
-        start += len(g.x)
+        start += len(g.pos[0])
     if total == 0:
         T_lo = T_hi = 0.0
     return Layout(
-        geo.dx,
-        geo.h,
-        geo.layers,
-        geo.nx,
-        geo.ny,
-        geo.n0,
-        geo.periodic_x,
-        Particles(initial),
-        counts,
-        (T_lo, T_hi),
-        kappa_fluid,
-        mu_max,
-        nu_fluid,
-        tuple(sorted(rho0_fluid)),
+        **{f.name: getattr(geo, f.name) for f in dataclass_fields(Geometry)},
+        initial=Particles(initial),
+        counts=counts,
+        T_range=(T_lo, T_hi),
+        fluid_kappa_max=kappa_fluid,
+        mu_max=mu_max,
+        fluid_nu_max=nu_fluid,
+        fluid_rho0=tuple(sorted(rho0_fluid)),
     )
 
 
@@ -287,9 +422,9 @@ def _boundary_kappa(kappa):
 def _uniform(mat, T, kappa):
     """Initial fields of a wall or body: temperature T, the material's rho0, mu, cp, conductivity kappa."""
 
-    def fields(x, y):
-        props = {k: np.full(x.shape, float(mat[k])) for k in ("rho0", "mu", "cp")}
-        props["kappa"] = np.full(x.shape, kappa)
-        return np.full(x.shape, float(T)), props
+    def fields(pos):
+        props = {k: np.full(pos[0].shape, float(mat[k])) for k in ("rho0", "mu", "cp")}
+        props["kappa"] = np.full(pos[0].shape, kappa)
+        return np.full(pos[0].shape, float(T)), props
 
     return fields

@@ -362,10 +362,16 @@ def _finite(v, path):
     return float(v)
 
 
-def _as_vec2(v, path):
-    if not (isinstance(v, (list, tuple)) and len(v) == 2 and all(map(_is_number, v))):
-        return None
-    return [_finite(c, path) for c in v]
+def _as_vec(n):
+    def convert(v, path):
+        if not (isinstance(v, (list, tuple)) and len(v) == n and all(map(_is_number, v))):
+            return None
+        return [_finite(c, path) for c in v]
+
+    return convert
+
+
+_as_vec2 = _as_vec(2)
 
 
 # type -> (converter returning None when the type is wrong, what was expected)
@@ -375,7 +381,9 @@ _TYPES = {
     "bool": (lambda v, p: v if isinstance(v, bool) else None, "true or false"),
     "str": (lambda v, p: v if isinstance(v, str) else None, "a string"),
     "vec2": (_as_vec2, "an array of 2 numbers [x, y]"),
+    "vec3": (_as_vec(3), "an array of 3 numbers [x, y, z] (a 3D scene: domain.size has 3 numbers)"),
 }
+VECTOR_TYPES = ("vec2", "vec3")
 # Every number of a scene is 0 or within this magnitude: products and powers of a few of them
 # (c0^2 rho0, Ra nu alpha / L^3, n0 / dx^2) then stay far inside the float range.
 MAGNITUDE = (1e-50, 1e50)
@@ -403,8 +411,8 @@ def _check_scalar(spec, value, path):
         raise SceneError(path, "must not be empty")
     if spec.get("nonzero") and not any(out):
         raise SceneError(path, f"must be nonzero (got {out!r})")
-    components = out if spec["type"] == "vec2" else [out]
-    if spec["type"] in ("number", "vec2"):
+    components = out if spec["type"] in VECTOR_TYPES else [out]
+    if spec["type"] in ("number",) + VECTOR_TYPES:
         for c in components:
             if c != 0 and not MAGNITUDE[0] <= abs(c) <= MAGNITUDE[1]:
                 raise SceneError(
@@ -416,7 +424,7 @@ def _check_scalar(spec, value, path):
                 )
     for rule, compare, symbol in _BOUNDS:
         if rule in spec and not all(compare(c, spec[rule]) for c in components):
-            what = "both components must be" if spec["type"] == "vec2" else "must be"
+            what = {"vec2": "both components must be", "vec3": "every component must be"}.get(spec["type"], "must be")
             raise SceneError(path, f"{what} {symbol} {spec[rule]:g} (got {out!r})")
     return out
 
@@ -700,10 +708,18 @@ def validate(raw: dict) -> dict:
         raise SceneError("", f"a scene must be a table of keys, got {_describe(raw)}")
     from .derive import derive_flow  # flow.rayleigh -> material.mu, gravity, eos (it uses this module)
 
-    scene = _table(SCHEMA, derive_flow(raw), "")
-    for check in CROSS_CHECKS:
+    raw = derive_flow(raw)
+    three_d = scene_dimension(raw) == 3
+    scene = _table(SCHEMA3 if three_d else SCHEMA, raw, "")
+    for check in CROSS_CHECKS + (CROSS_CHECKS_3D if three_d else ()):
         check(scene)
     return scene
+
+
+def scene_dimension(scene) -> int:
+    """3 when domain.size has three numbers (a 3D scene), else 2."""
+    size = scene.get("domain", {}).get("size") if isinstance(scene.get("domain"), dict) else None
+    return 3 if isinstance(size, (list, tuple)) and len(size) == 3 else 2
 
 
 def reference(spec=SCHEMA, path=""):
@@ -724,3 +740,89 @@ def reference(spec=SCHEMA, path=""):
             if users:
                 default = ", ".join(f"{c}: {spec['variants'][c][key]}".replace(REQUIRED, "required") for c in users)
         yield full, fspec["type"], default, fspec.get("units", ""), fspec["doc"]
+
+
+# ------------------------------------------------------------ 3D scenes
+# domain.size = [Lx, Ly, Lz] selects SCHEMA3: the 2D schema with every point and vector a 3-vector,
+# the walls of the two z faces (front at z = 0, back at z = Lz), and the 3D shapes of regions and
+# bodies. 2D scenes are validated by SCHEMA alone, so their resolved form is what it always was.
+AXIS = field("str", "axis of a cylinder", "z", choices=("x", "y", "z"))
+SHAPES_3D = {
+    "region": {
+        "box": {"lower": REQUIRED, "upper": REQUIRED},
+        "sphere": {"center": REQUIRED, "radius": REQUIRED},
+        "half-space": {"point": REQUIRED, "normal": REQUIRED},
+        "cylinder": {"center": REQUIRED, "radius": REQUIRED, "axis": "z"},
+    },
+    "body": {
+        "sphere": {"center": REQUIRED, "radius": REQUIRED},
+        "cylinder": {"center": REQUIRED, "radius": REQUIRED, "axis": "z"},
+    },
+}
+VECTOR_KEYS_3D = ("size", "gravity", "lower", "upper", "center", "point", "normal")
+SIDES_3D = ("left", "right", "bottom", "top", "front", "back")
+
+
+def _three_d(spec, key=""):
+    """A copy of a schema (sub)table for 3D scenes."""
+    if spec["type"] == "vec2" and key in VECTOR_KEYS_3D:
+        out = dict(spec, type="vec3")
+        if "default" in out:
+            out["default"] = list(out["default"]) + [0.0]
+        return out
+    if spec["type"] not in ("table", "tables"):
+        return copy.deepcopy(spec)
+    out = dict(spec, fields={k: _three_d(v, k) for k, v in spec["fields"].items()})
+    return out
+
+
+def _shapes_3d(spec, kind):
+    variants = SHAPES_3D[kind]
+    used = set().union(*variants.values())
+    fields = {k: v for k, v in spec["fields"].items() if k not in set().union(*spec["variants"].values()) - used}
+    fields["axis"] = AXIS
+    fields["shape"] = dict(fields["shape"], choices=tuple(variants))
+    fields["shape"].pop("default", None)
+    fields["shape"]["required"] = True
+    return dict(spec, fields=fields, variants=variants)
+
+
+def _schema_3d():
+    s = _three_d(SCHEMA)
+    f = s["fields"]
+    f["domain"]["fields"]["size"]["doc"] = "[Lx, Ly, Lz]; the material region is [0,Lx] x [0,Ly] x [0,Lz]"
+    f["initial"]["fields"]["regions"] = _shapes_3d(f["initial"]["fields"]["regions"], "region")
+    f["bodies"] = _shapes_3d(f["bodies"], "body")
+    walls = f["walls"]["fields"]
+    for side in ("front", "back"):
+        walls[side] = wall_side(side)
+    return s
+
+
+SCHEMA3 = _schema_3d()
+
+
+def _check_3d(scene):
+    """What 3D scenes do not have yet, refused by name."""
+    for side in SIDES_3D:
+        if scene["walls"][side]["type"] in ("periodic", "symmetry"):
+            raise SceneError(
+                f"walls.{side}.type",
+                f"'{scene['walls'][side]['type']}' walls are not available in 3D scenes yet; "
+                "use 'fixed' or 'adiabatic'",
+            )
+        if scene["walls"][side]["type"] == "open" and scene["physics"]["motion"]:
+            raise SceneError(f"walls.{side}.type", "'open' is allowed only with physics.motion = false")
+    stab = scene["stabilisers"]
+    if stab["shifting"] or scene["particles"]["density"] != "summation":
+        raise SceneError(
+            "stabilisers.shifting" if stab["shifting"] else "particles.density",
+            "particle shifting and continuity density are not available in 3D scenes yet; remove them",
+        )
+    if scene["physics"]["hydrostatic_reference"]:
+        raise SceneError("physics.hydrostatic_reference", "is not available in 3D scenes yet; remove it")
+    if scene["flow"].get("rayleigh") is not None:
+        raise SceneError("flow.rayleigh", "the [flow] derivation is for 2D scenes only so far; set material and eos")
+
+
+CROSS_CHECKS_3D = (_check_3d,)

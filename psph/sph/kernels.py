@@ -2,10 +2,11 @@
 
 The gradient of W_ij with respect to r_i is r_ij * F(r_ij), so pair loops never divide
 by r (F is finite at r -> 0 for both kernels). Both kernels have compact support 2h.
-Normalisation depends on the dimension, which is a parameter here; the pair loops are 2D.
+Normalisation and the lattice calibrations depend on the dimension, which is a parameter here.
 """
 
 import functools
+import itertools
 import math
 
 import numpy as np
@@ -72,9 +73,9 @@ def lattice_number_density(kernel: int, h_over_dx: float, dim: int = 2) -> float
     return float(sum(kernel_w(kernel, ri / h, sigma) for ri in np.sort(r)))
 
 
-def lattice_laplacian_ratio(kernel: int, h_over_dx: float, eta2_over_h2: float) -> float:
+def lattice_laplacian_ratio(kernel: int, h_over_dx: float, eta2_over_h2: float, dim: int = 2) -> float:
     """What the SPH (Brookshaw) Laplacian 2 sum_j V_j (f_i - f_j) r_ij.grad W_ij / (r^2 + eta^2)
-    returns for f = x^2 (exact value 2) on a perfect square lattice, divided by 2.
+    returns for f = x^2 (exact value 2) on a perfect square (cubic, dim = 3) lattice, divided by 2.
 
     The truncated kernel sum makes the operator a few per cent weak for some kernels (Wendland C2
     at h/dx = 1.3: 0.953); conduction divides by this ratio so the lattice diffuses at the true rate,
@@ -82,16 +83,16 @@ def lattice_laplacian_ratio(kernel: int, h_over_dx: float, eta2_over_h2: float) 
     """
     h = h_over_dx
     reach = int(math.ceil(SUPPORT * h)) + 1
-    sigma = normalisation(kernel, 2, h)
+    sigma = normalisation(kernel, dim, h)
     total = 0.0
-    for i in range(-reach, reach + 1):
-        for j in range(-reach, reach + 1):
-            r2 = float(i * i + j * j)
-            if r2 == 0.0:
-                continue
-            F = kernel_f(kernel, math.sqrt(r2) / h, sigma, h)
-            total += -(i * i) * r2 * F / (r2 + eta2_over_h2 * h * h)
-    return total / lattice_number_density(kernel, h_over_dx)
+    for offset in itertools.product(range(-reach, reach + 1), repeat=dim):
+        i = offset[0]
+        r2 = float(sum(c * c for c in offset))
+        if r2 == 0.0:
+            continue
+        F = kernel_f(kernel, math.sqrt(r2) / h, sigma, h)
+        total += -(i * i) * r2 * F / (r2 + eta2_over_h2 * h * h)
+    return total / lattice_number_density(kernel, h_over_dx, dim)
 
 
 SLAB_ROWS = 16  # lattice rows between the two boundaries of the stability model (16 and 40 agree to 4 digits)
@@ -99,7 +100,9 @@ BRILLOUIN_POINTS = 129  # kx samples over [0, pi]
 
 
 @functools.lru_cache(maxsize=None)
-def lattice_diffusion_limit(kernel: int, h_over_dx: float, eta2_over_h2: float, boundary_weight: float = 1.0) -> float:
+def lattice_diffusion_limit(
+    kernel: int, h_over_dx: float, eta2_over_h2: float, boundary_weight: float = 1.0, dim: int = 2
+) -> float:
     """Largest constant C of a diffusion time step dt = C h^2 / D (eq. 4 with D = kappa / (rho cp); the
     viscous limit of eq. 3 with D = nu) for which forward Euler on the calibrated lattice Laplacian
     (the operator of lattice_laplacian_ratio, divided by that ratio) is stable: dt lambda_max <= 2.
@@ -112,23 +115,29 @@ def lattice_diffusion_limit(kernel: int, h_over_dx: float, eta2_over_h2: float, 
     perfect reservoir (pair conductivity 4 kappa, twice the harmonic mean of two equal kappa) or a
     no-slip wall (mirrored velocity). Cubic at h/dx = 1.3: 0.353 in the bulk (as the eigenvalues of
     a whole scene's conduction matrix give), 0.289 beside a reservoir; Wendland at 2.5: 0.296, 0.220.
+    In 3D (dim = 3) the slab is periodic along x and z, with a wave vector (kx, kz) over the zone.
     """
     h = h_over_dx
     reach = int(math.ceil(SUPPORT * h)) + 1
-    sigma = normalisation(kernel, 2, h)
-    kx = np.linspace(0.0, math.pi, BRILLOUIN_POINTS)
+    sigma = normalisation(kernel, dim, h)
+    if dim == 2:
+        kx = np.linspace(0.0, math.pi, BRILLOUIN_POINTS)
+        phase = lambda offset: kx * offset[0]  # noqa: E731
+    else:
+        kx, kz = (k.ravel() for k in np.meshgrid(*[np.linspace(0.0, math.pi, BRILLOUIN_POINTS // 4 + 1)] * 2))
+        phase = lambda offset: kx * offset[0] + kz * offset[2]  # noqa: E731
     rows = SLAB_ROWS
-    coupling = {}  # row offset dj -> sum_i w_ij exp(i kx i), per kx
+    coupling = {}  # row offset dj -> sum_i w_ij exp(i k.r_ij), per wave vector
     reach_weight = {}  # row offset dj -> sum_i w_ij
-    for i in range(-reach, reach + 1):
-        for j in range(-reach, reach + 1):
-            r2 = float(i * i + j * j)
-            F = kernel_f(kernel, math.sqrt(r2) / h, sigma, h) if r2 > 0 else 0.0
-            if F == 0.0:
-                continue
-            w = -F * r2 / (r2 + eta2_over_h2 * h * h)
-            coupling[j] = coupling.get(j, 0.0) + w * np.exp(1j * kx * i)
-            reach_weight[j] = reach_weight.get(j, 0.0) + w
+    for offset in itertools.product(range(-reach, reach + 1), repeat=dim):
+        j = offset[1]
+        r2 = float(sum(c * c for c in offset))
+        F = kernel_f(kernel, math.sqrt(r2) / h, sigma, h) if r2 > 0 else 0.0
+        if F == 0.0:
+            continue
+        w = -F * r2 / (r2 + eta2_over_h2 * h * h)
+        coupling[j] = coupling.get(j, 0.0) + w * np.exp(1j * phase(offset))
+        reach_weight[j] = reach_weight.get(j, 0.0) + w
     total = sum(reach_weight.values())
     A = np.zeros((len(kx), rows, rows), dtype=np.complex128)
     for a in range(rows):
@@ -140,5 +149,5 @@ def lattice_diffusion_limit(kernel: int, h_over_dx: float, eta2_over_h2: float, 
                 diagonal += (boundary_weight - 1.0) * reach_weight[j]
         A[:, a, a] += diagonal
     lam = float(np.linalg.eigvalsh(A).max())
-    ratio = lattice_laplacian_ratio(kernel, h_over_dx, eta2_over_h2)
-    return lattice_number_density(kernel, h_over_dx) * ratio / (h * h * lam)
+    ratio = lattice_laplacian_ratio(kernel, h_over_dx, eta2_over_h2, dim)
+    return lattice_number_density(kernel, h_over_dx, dim) * ratio / (h * h * lam)

@@ -1,9 +1,12 @@
-"""Cell-linked-list neighbour search on a global grid of square cells.
+"""Cell-linked-list neighbour search on a global grid of square (cubic) cells, in 2D and 3D.
 
 The grid is fixed by the scene (origin and cell size >= kernel support), never by the rank
 layout. Particles are kept sorted by (column, row, id), column-major, so one column is one
 contiguous run of particles and the three cells (row-1, row, row+1) of a column form one
-contiguous segment. Every pair loop therefore visits the neighbours of a particle in an
+contiguous segment. In 3D a "row" is the pair (cy, cz) flattened as cy * ncz + cz, so the order is
+(cx, cy, cz, id): a column is a slab of cells, the strips of psph.parallel are unchanged, and the
+three cells (cz-1, cz, cz+1) of one (cx, cy) form one contiguous segment (nine segments make the
+27-cell neighbourhood). Every pair loop therefore visits the neighbours of a particle in an
 order that depends only on the global grid and particle ids: the sum is the same, bit for
 bit, on any number of ranks. Pair loops that visit each pair once (upper_segments) add a
 pair's term to both particles; the terms a particle receives then arrive in the order of the
@@ -15,13 +18,16 @@ from numba import njit
 
 
 class Grid:
-    """Global cell grid: origin (x0, y0), square cells of side `cell`, ncx columns x ncy rows.
+    """Global cell grid: origin (x0, y0[, z0]), square cells of side `cell`, ncx columns x ncy rows
+    (x ncz layers along z in 3D: give z0 and z1).
 
     periodic_x: x is periodic with period x1 - x0, which must then be whole columns: the cells are
     widened (never narrowed: a cell stays >= the kernel support) to the largest width that divides it.
     """
 
-    def __init__(self, x0: float, y0: float, x1: float, y1: float, cell: float, periodic_x: bool = False):
+    def __init__(
+        self, x0: float, y0: float, x1: float, y1: float, cell: float, periodic_x: bool = False, z0=None, z1=None
+    ):
         self.periodic_x = bool(periodic_x)
         if self.periodic_x:
             ncx = max(1, int(np.floor((x1 - x0) / cell)))
@@ -37,6 +43,40 @@ class Grid:
         self.x1 = float(x1)
         self.y1 = self.y0 + self.ncy * cell
         self.period = self.x1 - self.x0 if self.periodic_x else 0.0
+        self.dim = 2 if z0 is None else 3
+        self.z0 = 0.0 if z0 is None else float(z0)
+        self.ncz = 1 if z0 is None else max(1, int(np.ceil((z1 - z0) / cell)))
+        self.z1 = self.z0 + self.ncz * cell
+
+    @property
+    def nrows(self) -> int:
+        """Rows of a column: ncy, or ncy * ncz (the flattened (cy, cz)) in 3D."""
+        return self.ncy * self.ncz
+
+    @property
+    def nb_tail(self) -> tuple:
+        """What the cell list tuple carries after (cx, row, cell_start, col_lo, ncols, nrows): ncz in 3D."""
+        return () if self.dim == 2 else (self.ncz,)
+
+    def positions(self, P) -> tuple:
+        """The coordinate arrays of particles P, (x, y) or (x, y, z)."""
+        return (P["x"], P["y"]) if self.dim == 2 else (P["x"], P["y"], P["z"])
+
+    def keys(self, pos, cx, row):
+        """Column and (flattened) row of points pos = (x, y[, z]) into cx, row."""
+        if self.dim == 2:
+            cell_coordinates(pos[0], pos[1], self.x0, self.y0, 1.0 / self.cell, self.ncx, self.ncy, cx, row)
+        else:
+            cell_coordinates3(
+                pos[0],
+                pos[1],
+                pos[2],
+                (self.x0, self.y0, self.z0),
+                1.0 / self.cell,
+                (self.ncx, self.ncy, self.ncz),
+                cx,
+                row,
+            )
 
 
 @njit(cache=True)
@@ -54,6 +94,27 @@ def cell_coordinates(x, y, x0, y0, inv_cell, ncx, ncy, cx, cy):
         iy = int(fy) if fy > 0.0 else 0
         cx[i] = min(ix, ncx - 1)
         cy[i] = min(iy, ncy - 1)
+
+
+@njit(cache=True)
+def cell_coordinates3(x, y, z, origin, inv_cell, counts, cx, row):
+    """Column and flattened row cy * ncz + cz of each particle in 3D, clipped to the grid
+    (non-finite positions go to cell 0)."""
+    x0, y0, z0 = origin
+    ncx, ncy, ncz = counts
+    for i in range(x.shape[0]):
+        fx = (x[i] - x0) * inv_cell
+        fy = (y[i] - y0) * inv_cell
+        fz = (z[i] - z0) * inv_cell
+        if not (np.isfinite(fx) and np.isfinite(fy) and np.isfinite(fz)):
+            cx[i] = 0
+            row[i] = 0
+            continue
+        ix = int(fx) if fx > 0.0 else 0
+        iy = int(fy) if fy > 0.0 else 0
+        iz = int(fz) if fz > 0.0 else 0
+        cx[i] = min(ix, ncx - 1)
+        row[i] = min(iy, ncy - 1) * ncz + min(iz, ncz - 1)
 
 
 @njit(cache=True)
@@ -156,7 +217,7 @@ def neighbour_rows(row, ncy):
 
 
 @njit(cache=True)
-def neighbour_segment(nb, i, s):
+def neighbour_segment2(nb, i, s):
     """Index range [a, b) of the particles in column (column of i) - 1 + s, rows row-1..row+1.
 
     nb = (cx, cy, cell_start, col_lo, ncols, ncy): the local cell list.
@@ -170,10 +231,10 @@ def neighbour_segment(nb, i, s):
 
 
 @njit(cache=True)
-def upper_segments(nb, i):
-    """The neighbour candidates j > i of particle i, for pair loops that visit each pair once,
-    as two index ranges: [i + 1, b1) in its own column and [a2, b2) in the next column (rows
-    row-1..row+1). Returns (b1, a2, b2).
+def upper_segments2(nb, i):
+    """The neighbour candidates j > i of particle i, for pair loops that visit each pair once, as
+    (b1, a2, b2): [i + 1, b1) in its own column (the loop skips it unless i is owned: a halo
+    particle's own column is halo too) and [a2, b2) in the next column (rows row-1..row+1).
 
     Columns are contiguous and column-major, so every neighbour in the previous column has a
     smaller index and every one in the next column a larger one. (Cutting these ranges to the
@@ -200,3 +261,43 @@ def cell_list(x, y, cell: float):
     start = np.empty(grid.ncx * grid.ncy + 1, np.int64)
     sort_by_cell(cx, cy, np.arange(n, dtype=np.int64), 0, grid.ncx, grid.ncy, order, start)
     return order, (cx[order], cy[order], start, 0, grid.ncx, grid.ncy)
+
+
+@njit(cache=True)
+def _z_segment(cell_start, col, ncols, yrow, ncy, ncz, z0, z1):
+    """[a, b) of the cells z0..z1 of (column col, y-row yrow) in a 3D cell list; empty off the grid."""
+    if col < 0 or col >= ncols or yrow < 0 or yrow >= ncy:
+        return 0, 0
+    base = (col * ncy + yrow) * ncz
+    return cell_start[base + z0], cell_start[base + z1 + 1]
+
+
+@njit(cache=True)
+def neighbour_segment3(nb, i, s):
+    """Index range [a, b) of the particles in column cx - 1 + s // 3, y-row cy - 1 + s % 3, layers
+    cz-1..cz+1 (s = 0..8: the 27 cells around i in 9 contiguous segments).
+
+    nb = (cx, row, cell_start, col_lo, ncols, nrows, ncz) with row = cy * ncz + cz.
+    """
+    cx, row, cell_start, col_lo, ncols, nrows, ncz = nb
+    cy = row[i] // ncz
+    z0, z1 = neighbour_rows(row[i] - cy * ncz, ncz)
+    return _z_segment(cell_start, cx[i] - 1 + s // 3 - col_lo, ncols, cy - 1 + s % 3, nrows // ncz, ncz, z0, z1)
+
+
+@njit(cache=True)
+def upper_segments3(nb, i):
+    """The candidates j > i of particle i in 3D, as upper_segments2 gives them in 2D: (b1, a2, b2, ...)
+    for its own (cx, cy) from i + 1 to layer cz+1, the y-row cy+1 of its column (these two in its own
+    column), and the three y-rows cy-1..cy+1 of the next column; each over the layers cz-1..cz+1."""
+    cx, row, cell_start, col_lo, ncols, nrows, ncz = nb
+    col = cx[i] - col_lo
+    ncy = nrows // ncz
+    cy = row[i] // ncz
+    z0, z1 = neighbour_rows(row[i] - cy * ncz, ncz)
+    b1 = cell_start[(col * ncy + cy) * ncz + z1 + 1]
+    a2, b2 = _z_segment(cell_start, col, ncols, cy + 1, ncy, ncz, z0, z1)
+    a3, b3 = _z_segment(cell_start, col + 1, ncols, cy - 1, ncy, ncz, z0, z1)
+    a4, b4 = _z_segment(cell_start, col + 1, ncols, cy, ncy, ncz, z0, z1)
+    a5, b5 = _z_segment(cell_start, col + 1, ncols, cy + 1, ncy, ncz, z0, z1)
+    return b1, a2, b2, a3, b3, a4, b4, a5, b5

@@ -19,19 +19,21 @@ finish) by pair_loop, which compiles a copy of the loop with the hooks in its gl
 once per combination and cached on disk like every other kernel.
 
 Dimension is a parameter: the loops see positions as a tuple of coordinate arrays and a pair as a
-displacement tuple d with r2 = |d|^2 (point/displacement below), and a neighbourhood of cells
-(the segments of psph.sph.neighbours). 2D is what the cell list provides today; 3D needs the third
-component here and the 3D cell neighbourhood, not new loops.
+displacement tuple d with r2 = |d|^2 (the POINT and DISPLACEMENT of GEOMETRY), and a neighbourhood of cells
+(the segments of psph.sph.neighbours): GEOMETRY[2] and GEOMETRY[3]. pair_loop compiles one copy of a
+loop per dimension from the same source; code calling it gets the copy of the dimension of its
+positions ((x, y) or (x, y, z)) when it compiles. Hooks work on d and on vectors with psph.sph.vectors.
 """
 
 from dataclasses import dataclass
 from typing import Callable
 
 from numba import njit
+from numba.extending import overload
 
 from psph.jit import specialise
 from psph.physics.fields import Fields
-from psph.sph.neighbours import neighbour_segment, upper_segments
+from psph.sph.neighbours import neighbour_segment2, neighbour_segment3, upper_segments2, upper_segments3
 
 SUPPORT2 = 3  # index of support^2 in the kernel parameters kp = (kernel, h, sigma, support2)
 
@@ -56,8 +58,43 @@ def displacement2(ri, pos, j):
     return (dx, dy), dx * dx + dy * dy
 
 
+@pair_term
+def point3(pos, i):
+    return pos[0][i], pos[1][i], pos[2][i]
+
+
+@pair_term
+def displacement3(ri, pos, j):
+    """d = r_i - r_j and |d|^2 in 3D."""
+    dx = ri[0] - pos[0][j]
+    dy = ri[1] - pos[1][j]
+    dz = ri[2] - pos[2][j]
+    return (dx, dy, dz), dx * dx + dy * dy + dz * dz
+
+
+@pair_term
+def upper_range2(bounds, i, s):
+    """[a, b) of the s-th upper segment of i: [i + 1, b1), then [a2, b2)."""
+    if s == 0:
+        return i + 1, bounds[0]
+    return bounds[1], bounds[2]
+
+
+@pair_term
+def upper_range3(bounds, i, s):
+    if s == 0:
+        return i + 1, bounds[0]
+    return bounds[2 * s - 1], bounds[2 * s]
+
+
+# What a loop needs of its dimension: the particle's point and a pair's displacement; UPPER(nb, i),
+# the candidates j > i as (b1, a2, b2, ...), whose s-th segment is UPPER_RANGE(bounds, i, s) and whose
+# first OWN_COLUMN segments lie in i's own cell column (skipped for a halo particle); the SEGMENTS
+# segments SEGMENT(nb, i, s) of a gather.
+GEOMETRY_KEYS = ("POINT", "DISPLACEMENT", "UPPER", "UPPER_RANGE", "OWN_COLUMN", "SEGMENT", "SEGMENTS")
 GEOMETRY = {
-    2: dict(POINT=point2, DISPLACEMENT=displacement2, UPPER=upper_segments, SEGMENT=neighbour_segment, SEGMENTS=3)
+    2: dict(zip(GEOMETRY_KEYS, (point2, displacement2, upper_segments2, upper_range2, 1, neighbour_segment2, 3))),
+    3: dict(zip(GEOMETRY_KEYS, (point3, displacement3, upper_segments3, upper_range3, 2, neighbour_segment3, 9))),
 }
 
 
@@ -108,19 +145,17 @@ def each_pair_once(i0, i1, nb, kernel_params, pos, data):
     kp = with_inverse_h(kernel_params)
     support2 = kp[SUPPORT2]
     for i in range(0, i1):
-        b1, a2, b2 = UPPER(nb, i)  # noqa: F821 (hooks: globals of each specialised copy)
         owned = i >= i0
-        active_i = owned and ACTIVE(i, data)  # noqa: F821
+        bounds = UPPER(nb, i)  # noqa: F821 (b1, a2, b2, ...): [i + 1, b1), then [a2, b2), ...
+        active_i = owned and ACTIVE(i, data)  # noqa: F821 (hooks: globals of each specialised copy)
         ri = POINT(pos, i)  # noqa: F821
         li = LOAD(i, data)  # noqa: F821
         acc = START(i, owned, kp, data)  # noqa: F821
-        for s in range(2):
-            if s == 0:
-                if not owned:  # a pair of two halo particles
+        for s in range(len(bounds) // 2 + 1):
+            if s < OWN_COLUMN:  # noqa: F821
+                if not owned:  # a pair of two halo particles (a halo particle's own column is halo)
                     continue
-                a, b = i + 1, b1
-            else:
-                a, b = a2, b2
+            a, b = UPPER_RANGE(bounds, i, s)  # noqa: F821
             for j in range(a, b):
                 active_j = j < i1 and ACTIVE(j, data)  # noqa: F821
                 if not (active_i or active_j):
@@ -179,8 +214,9 @@ LOOPS = {
 _built = {}
 
 
-def pair_loop(loop: str, name: str, module_file: str, dim: int = 2, **hooks):
-    """The jitted `loop` ("each_pair_once" or "gather") applying the given hooks, for `dim` dimensions.
+def pair_loop(loop: str, name: str, module_file: str, **hooks):
+    """The jitted `loop` ("each_pair_once" or "gather") applying the given hooks, in 2D or 3D (by the
+    arguments it is called with).
 
     Hooks of each_pair_once: START(i, owned, kp, data) -> acc, PAIR(li, j, d, r2, kp, data) -> c,
     ADD_I(acc, c) -> acc, ADD_J(j, c, data), FINISH(i, acc, data); optional ACTIVE(i, data) -> bool,
@@ -189,19 +225,31 @@ def pair_loop(loop: str, name: str, module_file: str, dim: int = 2, **hooks):
     START (default: acc = 0.0), ACTIVE, ACCEPTS(j, data) -> bool, SKIP(i, data), LOAD, INITIAL() and
     REDUCE(total, value).
     name: unique per combination (the cache entry); module_file: the file defining the hooks (__file__).
-    Call the result as loop(i0, i1, nb, kp, pos, data), pos a tuple of coordinate arrays; the hooks get
-    kp with 1/h appended: (kernel, h, sigma, support2, inv_h).
+    Call the result as loop(i0, i1, nb, kp, pos, data), pos a tuple of coordinate arrays (2 or 3) and nb
+    the cell list of the same dimension; the hooks get kp with 1/h appended: (kernel, h, sigma, support2, inv_h).
     """
-    key = (loop, name, dim)
+    key = (loop, name)
     if key in _built:
         return _built[key]
-    if dim not in GEOMETRY:
-        raise NotImplementedError(f"pair loops in {dim} dimensions need the {dim}D cell neighbourhood")
     template, defaults = LOOPS[loop]
-    _built[key] = specialise(
-        template, f"{loop}__{name}__{dim}d", module_file, {**GEOMETRY[dim], **defaults, **hooks}, _nrt=False
-    )
-    return _built[key]
+    copies = {
+        dim: specialise(template, f"{loop}__{name}__{dim}d", module_file, {**geometry, **defaults, **hooks}, _nrt=False)
+        for dim, geometry in GEOMETRY.items()
+    }
+
+    def dimension_of(i0, i1, nb, kernel_params, pos, data):
+        """The loop for the dimension of pos (2 or 3 coordinate arrays); from Python: copies[dim]."""
+        return copies[len(pos)](i0, i1, nb, kernel_params, pos, data)
+
+    # compiled code calling the loop gets the copy of its dimension, chosen when the caller compiles
+    @overload(dimension_of, jit_options=dict(cache=True, _nrt=False))
+    def _dimension_of(i0, i1, nb, kernel_params, pos, data):
+        copy = copies[len(pos)]
+        return lambda i0, i1, nb, kernel_params, pos, data: copy(i0, i1, nb, kernel_params, pos, data)
+
+    dimension_of.copies = copies
+    _built[key] = dimension_of
+    return dimension_of
 
 
 # --------------------------------------------------------------------------- pairs counted (the bench's figure)
@@ -231,7 +279,7 @@ class PairTerm:
 
       LOAD(i, data) -> li             per-particle values of i, read once
       PAIR(F, d, r2, li, j, data) -> c   the term of j on i (F = (1/r) dW/dr of the pair)
-      ZERO() -> acc, ADD(acc, c) -> acc  the sum over i's pairs
+      ZERO(data) -> acc, ADD(acc, c) -> acc  the sum over i's pairs
       SUBTRACT_J(j, c, data)          -c to j (the term is antisymmetric)
       FINISH(i, acc, data)            the sum to i
     with data = (fields.arrays(P), scratch arrays, constants(state, physics)); prepare(i0, i1, data)
@@ -246,14 +294,27 @@ class PairTerm:
     complete: Callable
     constants: Callable  # (state, physics) -> tuple of numbers
     scratch: int = 0  # per-particle work arrays it needs (halo included)
+    scratch_per_axis: int = 0  # and this many more per dimension (a velocity's components)
+
+    def scratch_count(self, dim: int) -> int:
+        return self.scratch + self.scratch_per_axis * dim
+
     module_file: str = ""
 
     HOOKS = ("LOAD", "PAIR", "ZERO", "ADD", "SUBTRACT_J", "FINISH")
 
     @classmethod
-    def of_module(cls, name: str, fields: Fields, namespace: dict, scratch: int = 0):
+    def of_module(cls, name: str, fields: Fields, namespace: dict, scratch: int = 0, scratch_per_axis: int = 0):
         """The term a module defines by its functions _load, _pair, _zero, _add, _subtract_j, _finish,
         _prepare, _complete and _constants (pass its globals())."""
         hooks = {hook: namespace["_" + hook.lower()] for hook in cls.HOOKS}
         parts = (namespace["_prepare"], namespace["_complete"], namespace["_constants"])
-        return cls(name, fields, hooks, *parts, scratch=scratch, module_file=namespace["__file__"])
+        return cls(
+            name,
+            fields,
+            hooks,
+            *parts,
+            scratch=scratch,
+            scratch_per_axis=scratch_per_axis,
+            module_file=namespace["__file__"],
+        )

@@ -43,6 +43,7 @@ from psph.scene import load_scene
 from psph.studies import peer
 
 SCENE = "heated-box"
+SCENE_3D = "demo-3d"  # --dim 3: the heated cube, the same physics in 3D
 WARMUP_STEPS = 5
 BASELINE_PARTICLES = 2000
 SCALING_SIZES = (10000, 40000, 160000, 640000)
@@ -50,8 +51,13 @@ CHILD_ENV = "PSPH_BENCH_CHILD"  # set in the re-launched mpiexec job: bench only
 PEERS = ("pysph",)
 
 
-def bench_scene(n_fluid: int) -> dict:
-    """heated-box (1 m x 1 m) with dx such that the material lattice holds about n_fluid particles."""
+def bench_scene(n_fluid: int, dim: int = 2) -> dict:
+    """heated-box (1 m x 1 m) with dx such that the material lattice holds about n_fluid particles;
+    in 3D (dim = 3) the heated cube demo-3d, n_fluid = side^3."""
+    if dim == 3:
+        side = max(8, int(round(max(n_fluid, 1) ** (1.0 / 3.0))))
+        L = float(load_scene(SCENE_3D)["domain"]["size"][0])
+        return load_scene(SCENE_3D, [f"particles.dx={L / side!r}", "time.max_steps=0"])
     side = max(8, int(round(math.sqrt(max(n_fluid, 1)))))
     Lx = float(load_scene(SCENE)["domain"]["size"][0])
     # the step is measured, not the scene's settling before t = 0
@@ -111,12 +117,12 @@ def machine_load() -> float:
 
 
 # --- one measurement ------------------------------------------------------------------------------
-def measure(n_particles: int, steps: int, comm, repeat: int = 1) -> dict:
+def measure(n_particles: int, steps: int, comm, repeat: int = 1, dim: int = 2) -> dict:
     """Time `repeat` blocks of `steps` steps on comm's ranks (collective); the fastest block counts.
     Returns the summary on rank 0, None elsewhere."""
     from psph.simulation import Simulation
 
-    scene = bench_scene(n_particles)
+    scene = bench_scene(n_particles, dim)
     load_kernels(comm)
     gc.collect()
     rss_before = resident_mb()
@@ -181,7 +187,7 @@ def measure(n_particles: int, steps: int, comm, repeat: int = 1) -> dict:
     elapsed = best["elapsed"]
     names = list(per_rank[0]["kernels_ms"])
     return dict(
-        scene=SCENE,
+        scene=scene["name"],
         ranks=comm.size,
         particles=sim_total(per_rank),
         fluid_particles=fluid,
@@ -262,7 +268,7 @@ def baseline(n_particles=BASELINE_PARTICLES) -> dict:
     n_psph = np.empty(len(P))
 
     def psph_pass():
-        density.number_density(s.i0, s.i1, s.nb, s.kp, (P["x"], P["y"], n_psph))
+        density.number_density(s.i0, s.i1, s.nb, s.kp, ((P["x"], P["y"]), n_psph))
 
     psph_pass()
     t_numpy = best_of(lambda: all_pairs_number_density(x, y, h, sigma), 3)
@@ -327,7 +333,7 @@ def startup(runs=2) -> dict:
 
 
 # --- the 2-rank job ---------------------------------------------------------------------------
-def relaunch(sizes, steps, ranks, repeat):
+def relaunch(sizes, steps, ranks, repeat, dim=2):
     """Run the bench under `mpiexec -n ranks` as a subprocess; its runs (or None) and an error note."""
     from psph.parallel import launch
 
@@ -346,6 +352,8 @@ def relaunch(sizes, steps, ranks, repeat):
                 str(steps),
                 "--repeat",
                 str(repeat),
+                "--dim",
+                str(dim),
                 "--json",
                 out,
             ],
@@ -368,7 +376,8 @@ def report(runs, efficiency, base, note):
     """Details of one size on 1 (and 2) ranks."""
     first = runs[0]
     lines = [
-        f"psph bench: {SCENE}, {first['fluid_particles']} fluid + {first['particles'] - first['fluid_particles']}"
+        f"psph bench: {first['scene']}, {first['fluid_particles']} fluid + "
+        f"{first['particles'] - first['fluid_particles']}"
         f" wall particles (dx = {first['dx']:.4g} m), best of {first['repeat']} blocks of {first['steps']} "
         f"steps after {WARMUP_STEPS} warm-up steps"
     ]
@@ -466,10 +475,11 @@ def run_bench(args, comm) -> int:
         raise PsphError(f"--peer: unknown code {peer_name!r} (known: {', '.join(PEERS)})")
     child = os.environ.get(CHILD_ENV) == "1"
     ranks_wanted = int(getattr(args, "np", None) or 2)
-    mine = [measure(n, steps_for(n, steps, sizes), comm, repeat) for n in sizes]
+    dim = int(getattr(args, "dim", None) or 2)
+    mine = [measure(n, steps_for(n, steps, sizes), comm, repeat, dim) for n in sizes]
     multi, note, base, start = None, None, None, None
     if not child and comm.size == 1 and ranks_wanted > 1:
-        multi, note = relaunch(sizes, steps, ranks_wanted, repeat)
+        multi, note = relaunch(sizes, steps, ranks_wanted, repeat, dim)
         if multi is None and "failed" in note:
             print(f"psph: error: bench: {note}", file=sys.stderr)
             return 1

@@ -98,6 +98,14 @@ def plate_series(x, y, t, a, b, T_initial, T_wall, alpha):
     return T_wall + (T_initial - T_wall) * _sine_series(x, a, t, alpha) * _sine_series(y, b, t, alpha)
 
 
+def box_series(x, y, z, t, a, b, c, T_initial, T_wall, alpha):
+    """The 3D plate: box [0, a] x [0, b] x [0, c] at T_initial, all faces held at T_wall from t = 0:
+    T = T_wall + (T_initial - T_wall) sum_{l,m,n odd} 64/(pi^3 l m n) sin(l pi x/a) sin(m pi y/b)
+        sin(n pi z/c) e^{-alpha pi^2 (l^2/a^2 + m^2/b^2 + n^2/c^2) t}, the product of three 1D series."""
+    series = _sine_series(x, a, t, alpha) * _sine_series(y, b, t, alpha) * _sine_series(z, c, t, alpha)
+    return T_wall + (T_initial - T_wall) * series
+
+
 def poiseuille_transient(y, t, height, body_force, nu, terms=200):
     """Plane Poiseuille flow between no-slip plates y = 0 and y = L, started from rest by a body
     force F along x (Morris, Fox & Zhu 1997, eq. 21, written with the sign that makes u > 0 for F > 0):
@@ -334,7 +342,10 @@ REFERENCES = {
 
 
 def find_reference(scene, layout):
-    """(name, Comparison) of the first reference that describes the scene, or None."""
+    """(name, Comparison) of the first reference that describes the scene, or None (a 3D scene: the
+    references here are 2D fields)."""
+    if layout.dim == 3:
+        return None
     for name, ref in REFERENCES.items():
         comparison = ref.detect(scene, layout)
         if comparison is not None:

@@ -28,7 +28,9 @@ from psph.simulation import Simulation
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 PIPE = str(SCENES / "pipe-small.toml")
 SLOSH = str(SCENES / "slosh-small.toml")
+SLOSH_3D = str(SCENES / "slosh-small-3d.toml")
 COMPARED = ("x", "y", "vx", "vy", "T", "p", "rho", "U", "m", "kind")
+COMPARED_3D = ("z", "vz")  # compared too where the snapshot has them
 # the Poiseuille scene pushed ten times harder: the fluid moves most of a period, across the seam
 PERIODIC_FAST = (
     "particles.dx=1e-4",
@@ -86,8 +88,10 @@ def differences(ref_h5, par_h5):
         if not np.array_equal(a["id"], b["id"]):
             problems.append(f"Step#{index}: particle ids differ")
             continue
-        for name in COMPARED:
-            if not np.array_equal(a[name], b[name]):
+        for name in COMPARED + tuple(f for f in COMPARED_3D if f in a or f in b):
+            if name not in a or name not in b:
+                problems.append(f"Step#{index}: {name} is in one file only")
+            elif not np.array_equal(a[name], b[name]):
                 bad = np.nonzero(a[name] != b[name])[0]
                 problems.append(
                     f"Step#{index} {name}: {len(bad)} particles differ, first id {a['id'][bad[0]]}: "
@@ -125,6 +129,26 @@ def test_snapshots_bitwise_equal_on_one_and_two_ranks(scene, shared_dir, rank_di
     assert ref.steps_run == par.steps_run >= 200
     assert not diffs, "\n".join(diffs[:10])
     assert owned_counts(par).min() > 0
+
+
+@pytest.mark.mpi(min_size=2)
+@pytest.mark.parametrize(
+    "scene",
+    [(SLOSH_3D, []), ("cube-conduction", ["time.end=20.0"])],  # moving, heated, a sphere: ~220 steps; conduction
+    ids=["slosh-3d", "cube-conduction"],
+)
+def test_3d_snapshots_bitwise_equal_on_one_and_two_ranks(scene, shared_dir, rank_dir):
+    """In 3D the strips are slabs of whole cell columns (every y and z of a range of x): the same
+    bits on 1 and 2 ranks, with z and vz, halos across the slab edge and migration through it."""
+    ref, par, diffs = one_vs_two_ranks(scene, shared_dir, rank_dir)
+    stats = world.allgather(par.domain.stats())
+    snap, _ = read_snapshot(os.path.join(shared_dir, "snapshots.h5"), -1)
+    assert ref.layout.dim == 3 and "z" in snap and "vz" in snap
+    assert ref.steps_run == par.steps_run >= 200
+    assert not diffs, "\n".join(diffs[:10])
+    assert all(max(s["halo"]) > 0 for s in stats), stats  # the slab edge's halos (the outer sides have none)
+    if scene[0] == SLOSH_3D:
+        assert sum(s["migrated"] for s in stats) > 0, stats
 
 
 # --- periodic x: a ring of two strips ----------------------------------------------------------
