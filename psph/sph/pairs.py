@@ -73,22 +73,18 @@ def displacement3(ri, pos, j):
 
 
 @pair_term
-def upper_range2(bounds, i, s):
-    """[a, b) of the s-th upper segment of i: [i + 1, b1), then [a2, b2)."""
-    if s == 0:
-        return i + 1, bounds[0]
+def upper_range2(bounds, s):
+    """[a, b) of the s-th (s >= 1) upper segment: [a2, b2) (the 0th is [i + 1, b1))."""
     return bounds[1], bounds[2]
 
 
 @pair_term
-def upper_range3(bounds, i, s):
-    if s == 0:
-        return i + 1, bounds[0]
+def upper_range3(bounds, s):
     return bounds[2 * s - 1], bounds[2 * s]
 
 
 # What a loop needs of its dimension: the particle's point and a pair's displacement; UPPER(nb, i),
-# the candidates j > i as (b1, a2, b2, ...), whose s-th segment is UPPER_RANGE(bounds, i, s) and whose
+# the candidates j > i as (b1, a2, b2, ...), whose s-th segment is UPPER_RANGE(bounds, s) and whose
 # first OWN_COLUMN segments lie in i's own cell column (skipped for a halo particle); the SEGMENTS
 # segments SEGMENT(nb, i, s) of a gather.
 GEOMETRY_KEYS = ("POINT", "DISPLACEMENT", "UPPER", "UPPER_RANGE", "OWN_COLUMN", "SEGMENT", "SEGMENTS")
@@ -145,17 +141,21 @@ def each_pair_once(i0, i1, nb, kernel_params, pos, data):
     kp = with_inverse_h(kernel_params)
     support2 = kp[SUPPORT2]
     for i in range(0, i1):
-        owned = i >= i0
         bounds = UPPER(nb, i)  # noqa: F821 (b1, a2, b2, ...): [i + 1, b1), then [a2, b2), ...
+        owned = i >= i0
         active_i = owned and ACTIVE(i, data)  # noqa: F821 (hooks: globals of each specialised copy)
         ri = POINT(pos, i)  # noqa: F821
         li = LOAD(i, data)  # noqa: F821
         acc = START(i, owned, kp, data)  # noqa: F821
         for s in range(len(bounds) // 2 + 1):
-            if s < OWN_COLUMN:  # noqa: F821
+            if s == 0:
                 if not owned:  # a pair of two halo particles (a halo particle's own column is halo)
                     continue
-            a, b = UPPER_RANGE(bounds, i, s)  # noqa: F821
+                a, b = i + 1, bounds[0]
+            else:
+                if s < OWN_COLUMN and not owned:  # noqa: F821
+                    continue
+                a, b = UPPER_RANGE(bounds, s)  # noqa: F821
             for j in range(a, b):
                 active_j = j < i1 and ACTIVE(j, data)  # noqa: F821
                 if not (active_i or active_j):
