@@ -20,7 +20,7 @@ import numpy as np
 
 import psph
 from psph.errors import BlowUp, Interrupted, OutputError, PsphError
-from psph.io.diagnostics import DiagnosticsCSV
+from psph.io.diagnostics import COLUMNS, DiagnosticsCSV
 from psph.io import restart as restarts
 from psph.io.rundir import RunDirectory
 from psph.io.safe_snapshots import SafeSnapshotWriter
@@ -65,7 +65,7 @@ class Simulation:
         support = SUPPORT * geo.h
         x0, y0, x1, y1 = geo.box
         z0, z1 = geo.z_range if geo.dim == 3 else (None, None)
-        self.grid = Grid(x0, y0, x1, y1, support, periodic_x=geo.periodic_x, z0=z0, z1=z1)
+        self.grid = Grid(x0, y0, x1, y1, support, periodic_x=geo.periodic_x, periodic_y=geo.periodic_y, z0=z0, z1=z1)
         self.domain = Domain(comm, self.grid)
         # a fresh start builds only this rank's strip in full; a restart restores every particle first
         self.layout = build_layout(scene, select=self.domain.assign if restart is None else None)
@@ -103,6 +103,12 @@ class Simulation:
             self.outputs = restart.next_output
             self.pipeline.run(self.pipeline.setup, s)
             restarts.reimpose(restart, s, self.pipeline)
+            ledger = self.pipeline.ledger
+            saved = restart.heat_ledger
+            if ledger is not None and saved is not None and len(saved) == 2 * len(ledger.totals):
+                # the totals so far and the rates of the next half kick, once (the ranks' shares are summed)
+                k = len(ledger.totals)
+                ledger.totals[:], ledger.rates[:] = (saved[:k], saved[k:]) if comm.rank == 0 else (0.0, 0.0)
             self._check_limits()
 
     def _setup(self):
@@ -230,7 +236,9 @@ class Simulation:
         m = P["m"][sl][fl]
         v2 = sum(c[sl][fl] * c[sl][fl] for c in P.vector("v"))
         U, T = P["U"][sl][fl], P["T"][sl][fl]
-        sums = self.comm.sum_array([0.5 * np.sum(m * v2), np.sum(m * U), np.sum(m)])
+        ledger = self.pipeline.ledger
+        heat = list(ledger.totals) if ledger is not None else []
+        sums = self.comm.sum_array([0.5 * np.sum(m * v2), np.sum(m * U), np.sum(m)] + heat)
         maxs = self.comm.max_array([np.sqrt(v2).max(initial=0.0), T.max(initial=-np.inf), -T.min(initial=np.inf)])
         return dict(
             time=s.t,
@@ -242,6 +250,7 @@ class Simulation:
             max_speed=maxs[0],
             T_min=-maxs[2],
             T_max=maxs[1],
+            **({} if ledger is None else dict(zip(ledger.columns, (float(v) for v in sums[3:])))),
         )
 
     def snapshot_fields(self):
@@ -518,6 +527,10 @@ class SnapshotOutput(RunObserver):
     def output(self, sim, index, row, checkpoint):
         s = sim.state
         attrs = {restarts.LIMITS_ATTR: [s.limits[k] for k in timestep.LIMITS]}
+        ledger = sim.pipeline.ledger
+        if ledger is not None:
+            # the totals and the rates the next half kick integrates (a restart continues from them)
+            attrs[restarts.LEDGER_ATTR] = [row[c] for c in ledger.columns] + list(sim.comm.sum_array(ledger.rates))
         if checkpoint:
             attrs[restarts.CHECKPOINT_ATTR] = np.int32(1)
         self.writer.write(index, s.t, s.step, sim.snapshot_fields(), attrs)
@@ -530,10 +543,14 @@ class DiagnosticsOutput(RunObserver):
         self.comm, self.writer, self.csv = sim.comm, writer, None
         path = os.path.join(sim.out_dir, "diagnostics.csv")
         point = sim.restart
+        ledger = sim.pipeline.ledger
+        columns = COLUMNS + (ledger.columns if ledger is not None else ())
 
         def start():
             self.csv = (
-                DiagnosticsCSV(path) if point is None else restarts.reopen_diagnostics(path, point.diagnostics_rows)
+                DiagnosticsCSV(path, columns)
+                if point is None
+                else restarts.reopen_diagnostics(path, point.diagnostics_rows, columns)
             )
 
         on_rank0(self.comm, start, lambda exc: writer.output_error(exc, path))

@@ -3,7 +3,8 @@
 Particles lie on a square lattice of spacing dx with the material region [0, nx dx] x [0, ny dx]
 (nx = round(Lx/dx)); walls are `layers` rows of the same lattice outside each closed side,
 the vertical walls owning the corners. With periodic left and right sides (walls.left.type =
-walls.right.type = "periodic") x has the period nx dx and there are no side walls. Ids are 0..N-1:
+walls.right.type = "periodic") x has the period nx dx and there are no side walls; likewise y
+(walls.bottom and walls.top, period ny dx). Ids are 0..N-1:
 material, then walls, then bodies.
 
 Every rank builds the same layout (it is cheap and deterministic), but only the particles it
@@ -35,11 +36,30 @@ from psph.particles import (
     dtype_of,
     with_third,
 )
+from psph.physics import boundary_types
+from psph.physics.boundary_types import fixed
+from psph.scene.velocity import velocity_field
 from psph.sph.kernels import KERNELS, SUPPORT, lattice_number_density
 
 # What the layout keeps of each selected particle; the rest of a particle follows from these.
-INITIAL_FIELDS = ("id", "kind", "x", "y", "T", "rho0", "mu", "cp", "kappa")
+INITIAL_FIELDS = ("id", "kind", "x", "y", "vx", "vy", "T", "rho0", "mu", "cp", "kappa", "q_volume")
 PROPERTIES = ("rho0", "mu", "cp", "kappa")
+PLANE, CIRCLE = 0, 1  # surface geometry of a boundary: (PLANE, nx, ny, px, py), (CIRCLE, cx, cy, R, 0)
+
+
+@dataclass
+class Boundary:
+    """One wall side or body: its particles (ids id0..id1-1), thermal condition and surface.
+    normal/geometry: the surface seen from the material, the normal pointing into the material."""
+
+    name: str  # "left", ..., "bodies[0]"
+    id0: int
+    id1: int
+    thermal: int  # psph.physics.boundary_types code
+    parameters: tuple  # (q, h, T_inf)
+    surface: tuple  # (PLANE, nx, ny, px, py) or (CIRCLE, cx, cy, R, 0)
+    schedule: object = None  # a held boundary's T (number, table or sinusoid)
+    area: float = 0.0  # of its surface facing the material (a length in 2D: per metre of depth)
 
 
 @dataclass
@@ -53,6 +73,7 @@ class Geometry:
     ny: int
     n0: float  # lattice number density, mass = rho0 / n0
     periodic_x: bool = False  # x is periodic with period nx dx (no left and right walls)
+    periodic_y: bool = False  # y is periodic with period ny dx (no bottom and top walls)
     nz: int = 0  # lattice layers along z of a 3D scene (0: a 2D scene)
 
     @property
@@ -72,10 +93,11 @@ class Geometry:
 
     @property
     def box(self) -> tuple:
-        """(x0, y0, x1, y1) including walls: the cell grid's box; along a periodic x, one period."""
+        """(x0, y0, x1, y1) including walls: the cell grid's box; along a periodic axis, one period."""
         pad = self.layers * self.dx
         xpad = 0.0 if self.periodic_x else pad
-        return (-xpad, -pad, self.nx * self.dx + xpad, self.ny * self.dx + pad)
+        ypad = 0.0 if self.periodic_y else pad
+        return (-xpad, -ypad, self.nx * self.dx + xpad, self.ny * self.dx + ypad)
 
     @property
     def corners(self) -> tuple:
@@ -89,9 +111,18 @@ class Geometry:
     @property
     def bounds(self) -> tuple:
         """(x0, y0, x1, y1) a particle must stay in (leaving it is a blow-up): the box, open along a
-        periodic x (a particle crossing the seam is wrapped, not lost)."""
+        periodic axis (a particle crossing the seam is wrapped, not lost)."""
         x0, y0, x1, y1 = self.box
-        return (-math.inf, y0, math.inf, y1) if self.periodic_x else (x0, y0, x1, y1)
+        if self.periodic_x:
+            x0, x1 = -math.inf, math.inf
+        if self.periodic_y:
+            y0, y1 = -math.inf, math.inf
+        return (x0, y0, x1, y1)
+
+    @property
+    def periodic(self) -> tuple:
+        """Which axes are periodic, (x, y)."""
+        return (self.periodic_x, self.periodic_y)
 
 
 @dataclass
@@ -104,6 +135,8 @@ class Layout(Geometry):
     mu_max: float = 0.0
     fluid_nu_max: float = 0.0  # largest mu / rho0 over the fluid
     fluid_rho0: tuple = ()  # the distinct rest densities of the fluid
+    boundaries: tuple = ()  # Boundary of each wall side and body with particles, in id order
+    heat_sources: bool = False  # some material generates heat (initial.regions[].q_volume)
 
     @property
     def n_total(self) -> int:
@@ -137,12 +170,21 @@ class Layout(Geometry):
 
 
 # wall types that put no particles on their side
-NO_WALL_PARTICLES = ("open", "periodic")
+NO_WALL_PARTICLES = tuple(name for name, t in boundary_types.REGISTRY.items() if not t.PARTICLES)
+
+
+# the pair of sides that closes each axis; 'periodic' on both makes that axis periodic
+PERIODIC_SIDES = {"x": ("left", "right"), "y": ("bottom", "top")}
+
+
+def periodic_axis(scene, axis: str) -> bool:
+    """Are both sides of `axis` periodic (the schema allows both or neither)?"""
+    return scene["walls"][PERIODIC_SIDES[axis][0]]["type"] == "periodic"
 
 
 def periodic_x(scene) -> bool:
-    """Are the left and right sides periodic (the schema allows both or neither)?"""
-    return scene["walls"]["left"]["type"] == "periodic"
+    """Are the left and right sides periodic?"""
+    return periodic_axis(scene, "x")
 
 
 def wall_layers(scene) -> int:
@@ -220,6 +262,7 @@ def geometry(scene) -> Geometry:
         max(1, int(round(size[1] / dx))),
         lattice_number_density(kernel, p["h_over_dx"], dim) / dx**dim,
         periodic_x(scene),
+        periodic_axis(scene, "y"),
         max(1, int(round(size[2] / dx))) if dim == 3 else 0,
     )
 
@@ -231,38 +274,70 @@ class _Group:
     kind: int
     pos: tuple  # (x, y[, z])
     fields: object  # pos -> (T, {property: values})
+    boundary: Boundary | None = None  # of a wall side or body (ids filled in by build_layout)
 
 
 def _material(scene):
-    """The initial fields of material particles at pos: regions apply in order (later wins)."""
+    """The initial fields and velocity of material particles at pos: regions apply in order (later wins)."""
     mat = scene["material"]
     T0 = float(scene["initial"]["T"])
 
     def material(pos):
         props = {k: np.full(pos[0].shape, float(mat[k])) for k in PROPERTIES}
+        props["q_volume"] = np.zeros(pos[0].shape)
+        if len(pos) == 2:  # (3D scenes refuse initial velocities: psph.scene.schema)
+            props["vx"], props["vy"] = velocity_field(scene, *pos)
         T = np.full(pos[0].shape, T0)
         for region in scene["initial"].get("regions", []):
             mask = region_mask(region, *pos)
             T[mask] = region["T"]
-            for k in props:
+            for k in PROPERTIES:
                 if region.get(k) is not None:
                     props[k][mask] = region[k]
+            if region.get("velocity") is not None:
+                props["vx"][mask], props["vy"][mask] = region["velocity"]
         return T, props
 
     return material
 
 
-def _wall_fields(scene, side):
-    """(kind, fields) of the wall particles of one side."""
-    spec, mat = scene["walls"][side], scene["material"]
-    fixed = spec["type"] == "fixed"
-    kappa = _boundary_kappa(spec.get("kappa")) if fixed else 0.0
-    kind = WALL if spec["type"] != "symmetry" else SLIP_X if side in ("left", "right") else SLIP_Y
-    return kind, _uniform(mat, spec["T"] if fixed else float(scene["initial"]["T"]), kappa)
+def _mirror_across(surface, x, y):
+    """Points mirrored across a boundary's surface into the material."""
+    shape, a, b, c, d = surface
+    if shape == PLANE:
+        depth = (x - c) * a + (y - d) * b  # negative behind the surface
+        return x - 2.0 * depth * a, y - 2.0 * depth * b
+    r = np.maximum(np.hypot(x - a, y - b), 1e-300)
+    return a + (x - a) * (2.0 * c - r) / r, b + (y - b) * (2.0 * c - r) / r
 
 
-def _body_fields(scene, body):
-    return _uniform(scene["material"], float(body["T"]), _boundary_kappa(body.get("kappa")))
+def _boundary_group(kind, pos, spec, name, surface, area, mat, T0, material):
+    """A wall side's or body's particles with the initial fields and thermal condition of its type."""
+    btype = boundary_types.of(spec)
+    kappa = btype.kappa(spec)
+    T = btype.initial_T(spec, T0)
+    if kappa is not None:
+        fields = _uniform(mat, T, kappa)
+    else:  # the conductivity of the material the surface faces (conjugate parts included)
+
+        def fields(pos):
+            T_, props = _uniform(mat, T, 0.0)(pos)
+            props["kappa"] = material(_mirror_across(surface, *pos))[1]["kappa"]
+            return T_, props
+
+    schedule = spec.get("T") if btype.THERMAL == boundary_types.HELD else None
+    boundary = Boundary(name, 0, 0, btype.THERMAL, btype.thermal(spec), surface, schedule, area)
+    return _Group(kind, pos, fields, boundary)
+
+
+def _fields3(scene, spec):
+    """(kind-independent) fields of a 3D wall side or body: a fixed one holds its constant T with its
+    conductivity; an adiabatic one has kappa 0 (no heat crosses it; psph.scene.schema refuses the other
+    thermal types in 3D)."""
+    mat = scene["material"]
+    if spec["type"] == "fixed":
+        return _uniform(mat, float(spec["T"]), fixed.kappa(spec))
+    return _uniform(mat, float(scene["initial"]["T"]), 0.0)
 
 
 SIDES_3D = {  # side -> (axis, which end)
@@ -308,10 +383,10 @@ def _groups3(scene, geo) -> list:
                         n + (0 if walls[hi_side]["type"] == "open" else layers),
                     )
                 )
-        kind, fields = _wall_fields(scene, side)
-        groups.append(_Group(kind, _lattice3(ranges, dx), fields))
+        kind = WALL if walls[side]["type"] != "symmetry" else SLIP_X if side in ("left", "right") else SLIP_Y
+        groups.append(_Group(kind, _lattice3(ranges, dx), _fields3(scene, walls[side])))
     for bpos, body in bodies:
-        groups.append(_Group(BODY, bpos, _body_fields(scene, body)))
+        groups.append(_Group(BODY, bpos, _fields3(scene, body)))
     return groups
 
 
@@ -319,6 +394,8 @@ def _groups(scene, geo) -> list:
     if geo.nz:
         return _groups3(scene, geo)
     dx, layers, nx, ny = geo.dx, geo.layers, geo.nx, geo.ny
+    mat = scene["material"]
+    T0 = float(scene["initial"]["T"])
 
     xs, ys = _lattice(0, nx, 0, ny, dx)
     keep = np.ones(xs.shape, bool)
@@ -330,33 +407,51 @@ def _groups(scene, geo) -> list:
         bodies.append((xs[shell], ys[shell], body))
         keep &= r >= R
 
-    groups = [_Group(FLUID, (xs[keep], ys[keep]), _material(scene))]
+    material = _material(scene)
+    groups = [_Group(FLUID, (xs[keep], ys[keep]), material)]
 
     walls = scene["walls"]
-    sides = {  # lattice index ranges (i0, i1, j0, j1) of each wall's layers
-        "left": (-layers, 0, -layers, ny + layers),
-        "right": (nx, nx + layers, -layers, ny + layers),
-        "bottom": (0, nx, -layers, 0),
-        "top": (0, nx, ny, ny + layers),
+    Lx, Ly = nx * dx, ny * dx
+    sides = {  # lattice index ranges (i0, i1, j0, j1) of each wall's layers, and its surface
+        "left": ((-layers, 0, -layers, ny + layers), (PLANE, 1.0, 0.0, 0.0, 0.0)),
+        "right": ((nx, nx + layers, -layers, ny + layers), (PLANE, -1.0, 0.0, Lx, 0.0)),
+        "bottom": ((0, nx, -layers, 0), (PLANE, 0.0, 1.0, 0.0, 0.0)),
+        "top": ((0, nx, ny, ny + layers), (PLANE, 0.0, -1.0, 0.0, Ly)),
     }
-    for side, (i0, i1, j0, j1) in sides.items():
+    for side, ((i0, i1, j0, j1), surface) in sides.items():
         spec = walls[side]
-        if spec["type"] in NO_WALL_PARTICLES:
+        btype = boundary_types.of(spec)
+        if not btype.PARTICLES:
             continue
         wx, wy = _lattice(i0, i1, j0, j1, dx)
         if side in ("left", "right"):
             # corners only where the neighbouring horizontal wall exists
             ok = np.ones(wx.shape, bool)
-            if walls["bottom"]["type"] == "open":
+            if walls["bottom"]["type"] in NO_WALL_PARTICLES:
                 ok &= wy > 0
-            if walls["top"]["type"] == "open":
+            if walls["top"]["type"] in NO_WALL_PARTICLES:
                 ok &= wy < ny * dx
             wx, wy = wx[ok], wy[ok]
-        kind, fields = _wall_fields(scene, side)
-        groups.append(_Group(kind, (wx, wy), fields))
-    for bx, by, body in bodies:
-        groups.append(_Group(BODY, (bx, by), _body_fields(scene, body)))
+        kind = WALL if not btype.SLIP else SLIP_X if side in ("left", "right") else SLIP_Y
+        area = Ly if side in ("left", "right") else Lx
+        groups.append(_boundary_group(kind, (wx, wy), spec, side, surface, area, mat, T0, material))
+    for k, (bx, by, body) in enumerate(bodies):
+        surface = (CIRCLE, float(body["center"][0]), float(body["center"][1]), float(body["radius"]), 0.0)
+        area = 2.0 * math.pi * float(body["radius"])
+        groups.append(_boundary_group(BODY, (bx, by), body, f"bodies[{k}]", surface, area, mat, T0, material))
     return groups
+
+
+def _held_range(groups) -> tuple:
+    """(lowest, highest) temperature a boundary ever holds or its surroundings have."""
+    values = []
+    for g in groups:
+        b = g.boundary
+        if b is not None and len(g.pos[0]) and b.schedule is not None:
+            values += fixed.held_range(b.schedule)
+        if b is not None and len(g.pos[0]) and b.thermal == boundary_types.CONVECTIVE:
+            values.append(b.parameters[2])
+    return (min(values), max(values)) if values else (math.inf, -math.inf)
 
 
 def build_layout(scene, select=None) -> Layout:
@@ -366,6 +461,12 @@ def build_layout(scene, select=None) -> Layout:
     groups = _groups(scene, geo)
     counts = {k: 0 for k in (FLUID, WALL, BODY)}
     T_lo, T_hi, kappa_fluid, mu_max, nu_fluid, rho0_fluid = math.inf, -math.inf, 0.0, 0.0, 0.0, set()
+    boundaries, start, sources = [], 0, False
+    for g in groups:  # the boundaries' id ranges
+        if g.boundary is not None and len(g.pos[0]):
+            g.boundary.id0, g.boundary.id1 = start, start + len(g.pos[0])
+            boundaries.append(g.boundary)
+        start += len(g.pos[0])
     for g in groups:  # the scene-wide facts, one group at a time
         if len(g.pos[0]) == 0:
             continue
@@ -377,14 +478,18 @@ def build_layout(scene, select=None) -> Layout:
             kappa_fluid = float(props["kappa"].max())
             nu_fluid = float((props["mu"] / props["rho0"]).max())
             rho0_fluid.update(float(r) for r in np.unique(props["rho0"]))
+            sources = bool(np.any(props["q_volume"] != 0.0))
         del T, props
+    held_lo, held_hi = _held_range(groups)
+    T_lo, T_hi = min(T_lo, held_lo), max(T_hi, held_hi)
     total = sum(counts.values())
     if select is None:
         rows = np.arange(total)
     else:
         rows = np.asarray(select(*(np.concatenate([g.pos[k] for g in groups]) for k in range(geo.dim))))
     axes = ("x", "y", "z")[: geo.dim]
-    initial = {f: np.empty(len(rows), dtype_of(f)) for f in with_third(INITIAL_FIELDS, geo.dim)}
+    # walls and bodies: v = 0
+    initial = {f: np.zeros(len(rows), dtype_of(f)) for f in with_third(INITIAL_FIELDS, geo.dim)}
     initial["id"][:] = rows
     start = 0
     for g in groups:
@@ -411,12 +516,9 @@ def build_layout(scene, select=None) -> Layout:
         mu_max=mu_max,
         fluid_nu_max=nu_fluid,
         fluid_rho0=tuple(sorted(rho0_fluid)),
+        boundaries=tuple(boundaries),
+        heat_sources=sources,
     )
-
-
-def _boundary_kappa(kappa):
-    """A fixed-temperature boundary without a conductivity is a perfect reservoir (kappa = inf)."""
-    return float(kappa) if kappa is not None else math.inf
 
 
 def _uniform(mat, T, kappa):
@@ -424,6 +526,7 @@ def _uniform(mat, T, kappa):
 
     def fields(pos):
         props = {k: np.full(pos[0].shape, float(mat[k])) for k in ("rho0", "mu", "cp")}
+        props["q_volume"] = np.zeros(pos[0].shape)
         props["kappa"] = np.full(pos[0].shape, kappa)
         return np.full(pos[0].shape, float(T)), props
 

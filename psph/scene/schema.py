@@ -26,8 +26,8 @@ import math
 import operator
 
 from ..errors import SceneError
-from ..physics import eos
-from ..spec import ABSOLUTE_ZERO_C, REQUIRED, field, table, temperature  # noqa: F401 (re-exported)
+from ..physics import boundary_types, eos
+from ..spec import ABSOLUTE_ZERO_C, REQUIRED, field, selectors, table, temperature  # noqa: F401 (re-exported)
 from .tomlio import value_text
 
 MATERIAL = {
@@ -63,7 +63,16 @@ REGION = table(
         "phase": field("number", "sinusoid phase", units="rad"),
         "side": field("str", "which side of the sinusoid is the region", choices=("below", "above")),
         "T": temperature("initial temperature inside the region"),
+        "velocity": field(
+            "vec2", "initial fluid velocity [vx, vy] inside the region (default: inherit)", units="m/s", optional=True
+        ),
         **REGION_OVERRIDES,
+        "q_volume": field(
+            "number",
+            "heat generated inside the region (default: inherit; 0 outside every region)",
+            units="W/m^3",
+            optional=True,
+        ),
     },
     "initial-condition region, applied in order (later wins)",
     select="shape",
@@ -76,33 +85,48 @@ REGION = table(
     type_="tables",
 )
 
-# No kappa on a fixed-temperature boundary means a perfect reservoir: it holds its T at the
-# material's edge (pair conductivity 4 kappa_i), not half a particle spacing inside the wall.
-WALL_KAPPA = field(
-    "number",
-    "wall thermal conductivity (absent: perfect reservoir, T held at the material edge)",
-    units="W/(m degC)",
-    ge=0.0,
-    optional=True,
+# Initial fluid velocity added to initial.velocity (psph.scene.velocity): a named analytic field or
+# one read from a file of points, never an evaluated expression.
+VELOCITY_FIELD = table(
+    {
+        "kind": field(
+            "str",
+            "initial velocity field added to initial.velocity: 'none'; 'taylor-green' vx = A sin(kx) cos(ky), "
+            "vy = -A cos(kx) sin(ky); 'shear-wave' vx = A sin(ky); 'file': nearest point of a CSV (columns x, "
+            "y, vx, vy) or of the fluid of a psph snapshots.h5",
+            "none",
+        ),
+        "amplitude": field("number", "velocity amplitude A", units="m/s"),
+        "wavelength": field(
+            "number",
+            "wavelength 2 pi / k (absent: taylor-green domain.size[0], shear-wave domain.size[1])",
+            units="m",
+            gt=0.0,
+            optional=True,
+        ),
+        "path": field(
+            "str", "file of points: .csv (header x,y,vx,vy) or .h5 (psph snapshots), relative to the working directory"
+        ),
+        "step": field("int", "snapshot index in an .h5 file (-1 = the last complete one)", -1),
+    },
+    "initial velocity field",
+    select="kind",
+    variants={
+        "none": {},
+        "taylor-green": {"amplitude": REQUIRED, "wavelength": None},
+        "shear-wave": {"amplitude": REQUIRED, "wavelength": None},
+        "file": {"path": REQUIRED, "step": -1},
+    },
 )
 
 
 def wall_side(name):
+    """One side's table, built from the boundary types (psph.physics.boundary_types)."""
     return table(
-        {
-            "type": field(
-                "str",
-                "boundary type ('open' = no wall particles; 'periodic', left and right together: "
-                "x wraps around with period domain.size[0]; 'symmetry': a free-slip adiabatic wall, "
-                "no penetration without no-slip, a mirror plane of the flow)",
-                "adiabatic",
-            ),
-            "T": temperature("fixed wall temperature"),
-            "kappa": WALL_KAPPA,
-        },
+        {"type": field("str", boundary_types.type_doc("wall"), "adiabatic"), **boundary_types.schema_fields("wall")},
         f"{name} wall",
         select="type",
-        variants={"adiabatic": {}, "fixed": {"T": REQUIRED}, "open": {}, "periodic": {}, "symmetry": {}},
+        variants=boundary_types.schema_variants("wall"),
     )
 
 
@@ -151,6 +175,8 @@ SCHEMA = table(
                     default_from="settle_time",
                     scale=0.05,
                 ),
+                "velocity": field("vec2", "background initial fluid velocity [vx, vy]", [0.0, 0.0], "m/s"),
+                "velocity_field": VELOCITY_FIELD,
                 "regions": REGION,
             },
             "initial condition",
@@ -173,19 +199,14 @@ SCHEMA = table(
                 "shape": field("str", "body shape", "circle"),
                 "center": field("vec2", "circle centre " + POINT, units="m"),
                 "radius": field("number", "circle radius", units="m", gt=0.0),
-                "T": temperature("fixed body temperature"),
-                "kappa": field(
-                    "number",
-                    "body thermal conductivity (absent: perfect reservoir)",
-                    units="W/(m degC)",
-                    ge=0.0,
-                    optional=True,
-                ),
+                "type": field("str", boundary_types.type_doc("body"), "fixed"),
+                **boundary_types.schema_fields("body"),
             },
-            "fixed-temperature solid bodies",
+            "solid bodies (boundary particles)",
             select="shape",
             variants={"circle": {"center": REQUIRED, "radius": REQUIRED}},
             type_="tables",
+            also=(("type", boundary_types.schema_variants("body")),),
         ),
         "eos": table(eos.schema_fields(), "equation of state", select="law", variants=eos.schema_variants()),
         "physics": table(
@@ -374,6 +395,44 @@ def _as_vec(n):
 _as_vec2 = _as_vec(2)
 
 
+SINUSOID_KEYS = ("mean", "amplitude", "period", "phase")
+
+
+def _as_schedule(v, path):
+    """A held temperature: a number, a table [[t, T], ...] with increasing t, or a sinusoid."""
+    if _is_number(v):
+        return _finite(v, path)
+    if isinstance(v, dict):
+        unknown = [k for k in v if k not in SINUSOID_KEYS]
+        if unknown:
+            raise SceneError(f"{path}.{unknown[0]}", "unknown key; a sinusoid has " + ", ".join(SINUSOID_KEYS))
+        out = {}
+        for k in SINUSOID_KEYS:
+            if v.get(k, 0.0 if k == "phase" else None) is None:
+                raise SceneError(f"{path}.{k}", f"required key is missing (the sinusoid's {k})")
+            if not _is_number(v.get(k, 0.0)):
+                raise SceneError(f"{path}.{k}", f"expected a number, got {_describe(v[k])}")
+            out[k] = _finite(v.get(k, 0.0), f"{path}.{k}")
+        if out["period"] <= 0 or out["amplitude"] < 0:
+            raise SceneError(path, "the sinusoid needs period > 0 and amplitude >= 0")
+        return out
+    if isinstance(v, list) and v and all(isinstance(p, list) and len(p) == 2 and all(map(_is_number, p)) for p in v):
+        table = [[_finite(t, path), _finite(T, path)] for t, T in v]
+        if any(b[0] <= a[0] for a, b in zip(table, table[1:])):
+            raise SceneError(path, "the times of a [[t, T], ...] table must increase")
+        return table
+    return None
+
+
+def _schedule_values(out):
+    """The temperatures and times a schedule holds (for the range and magnitude checks)."""
+    if isinstance(out, dict):
+        return [out["mean"] - out["amplitude"], out["mean"] + out["amplitude"]], list(out.values())
+    if isinstance(out, list):
+        return [T for _, T in out], [c for p in out for c in p]
+    return [out], [out]
+
+
 # type -> (converter returning None when the type is wrong, what was expected)
 _TYPES = {
     "number": (lambda v, p: _finite(v, p) if _is_number(v) else None, "a number"),
@@ -382,6 +441,7 @@ _TYPES = {
     "str": (lambda v, p: v if isinstance(v, str) else None, "a string"),
     "vec2": (_as_vec2, "an array of 2 numbers [x, y]"),
     "vec3": (_as_vec(3), "an array of 3 numbers [x, y, z] (a 3D scene: domain.size has 3 numbers)"),
+    "schedule": (_as_schedule, "a number, a table [[t, T], ...] or { mean, amplitude, period, phase }"),
 }
 VECTOR_TYPES = ("vec2", "vec3")
 # Every number of a scene is 0 or within this magnitude: products and powers of a few of them
@@ -411,9 +471,11 @@ def _check_scalar(spec, value, path):
         raise SceneError(path, "must not be empty")
     if spec.get("nonzero") and not any(out):
         raise SceneError(path, f"must be nonzero (got {out!r})")
-    components = out if spec["type"] in VECTOR_TYPES else [out]
-    if spec["type"] in ("number",) + VECTOR_TYPES:
-        for c in components:
+    components, numbers = (out, out) if spec["type"] in VECTOR_TYPES else ([out], [out])
+    if spec["type"] == "schedule":
+        components, numbers = _schedule_values(out)
+    if spec["type"] in ("number", "schedule") + VECTOR_TYPES:
+        for c in numbers:
             if c != 0 and not MAGNITUDE[0] <= abs(c) <= MAGNITUDE[1]:
                 raise SceneError(
                     path,
@@ -480,15 +542,14 @@ def _table(spec, raw, path, root=None):
             raise _unknown_key(path, key, fields)
     out = {}
     root = out if root is None else root
-    inactive, chosen, choice = set(), {}, None
-    if "select" in spec:
-        select = spec["select"]
+    inactive, chosen = set(), {}  # chosen: key -> (selector, its choice, REQUIRED | default)
+    for select, variants in selectors(spec):
         choice = _value(fields[select], raw.get(select), _join(path, select), root, out)
-        variants = spec["variants"]
-        chosen = variants[choice]
-        inactive = set().union(*variants.values()) - set(chosen)
+        chosen.update({key: (select, choice, value) for key, value in variants[choice].items()})
+        others = set().union(*variants.values()) - set(variants[choice])
+        inactive |= others
         for key in fields:
-            if key in inactive and raw.get(key) is not None:
+            if key in others and raw.get(key) is not None:
                 users = [c for c, keys in variants.items() if key in keys]
                 names = ", ".join(repr(c) for c in users)
                 raise SceneError(
@@ -502,11 +563,12 @@ def _table(spec, raw, path, root=None):
         if key in inactive:
             continue
         if key in chosen:
+            select, choice, value = chosen[key]
             fspec = {k: v for k, v in fspec.items() if k not in ("required", "default")}
-            if chosen[key] is REQUIRED:
-                fspec["required_for"] = f"{spec['select']} {choice!r}"
+            if value is REQUIRED:
+                fspec["required_for"] = f"{select} {choice!r}"
             else:
-                fspec["default"] = chosen[key]
+                fspec["default"] = value
         out[key] = _value(fspec, raw.get(key), _join(path, key), root, out)
     return out
 
@@ -569,56 +631,50 @@ def _check_open_walls(scene):
             )
 
 
-PERIODIC_MIN_COLUMNS = 3  # kernel supports along a periodic x (the halo columns must be distinct)
+PERIODIC_MIN_COLUMNS = 3  # kernel supports along a periodic axis (the cells across its seam must be distinct)
 
 
 def _check_periodic(scene):
+    from psph.scene.layout import PERIODIC_SIDES
+    from psph.sph.kernels import SUPPORT
+
     walls = scene["walls"]
-    for side in ("bottom", "top"):
-        if walls[side]["type"] == "periodic":
+    p = scene["particles"]
+    dx = p["dx"]
+    support = SUPPORT * p["h_over_dx"] * dx
+    for k, (axis, (lo, hi)) in enumerate(PERIODIC_SIDES.items()):
+        periodic_lo, periodic_hi = (walls[s]["type"] == "periodic" for s in (lo, hi))
+        if periodic_lo != periodic_hi:
+            other, given = (hi, lo) if periodic_lo else (lo, hi)
             raise SceneError(
-                f"walls.{side}.type",
+                f"walls.{other}.type",
                 (
-                    "'periodic' is supported along x only (walls.left and walls.right together); "
-                    "use 'adiabatic', 'fixed' or 'open'"
+                    f"must be 'periodic' too: walls.{given} is periodic, and a periodic {axis} "
+                    f"needs both walls.{lo} and walls.{hi} periodic"
                 ),
             )
-    left, right = (walls[s]["type"] == "periodic" for s in ("left", "right"))
-    if left != right:
-        other = "right" if left else "left"
-        raise SceneError(
-            f"walls.{other}.type",
-            (
-                f"must be 'periodic' too: walls.{'left' if left else 'right'} is periodic, and a periodic x "
-                "needs both side walls periodic"
-            ),
-        )
-    if left:
-        from psph.sph.kernels import SUPPORT
-
-        p = scene["particles"]
-        dx = p["dx"]
-        period = max(1, round(scene["domain"]["size"][0] / dx)) * dx
-        support = SUPPORT * p["h_over_dx"] * dx
+        if not periodic_lo:
+            continue
+        period = max(1, round(scene["domain"]["size"][k] / dx)) * dx
         if period < PERIODIC_MIN_COLUMNS * support:
             raise SceneError(
                 "domain.size",
                 (
-                    f"a periodic x needs at least {PERIODIC_MIN_COLUMNS} kernel supports along x "
+                    f"a periodic {axis} needs at least {PERIODIC_MIN_COLUMNS} kernel supports along {axis} "
                     f"({PERIODIC_MIN_COLUMNS * support:g} m at dx = {dx:g} m, h/dx = {p['h_over_dx']:g}); "
                     "the period is "
-                    f"{period:g} m: make domain.size[0] larger or particles.dx smaller"
+                    f"{period:g} m: make domain.size[{k}] larger or particles.dx smaller"
                 ),
             )
         for i, body in enumerate(scene.get("bodies", [])):
-            (cx, _), R = body["center"], body["radius"]
-            if cx - R < 0.0 or cx + R > period:
+            c, R = body["center"][k], body["radius"]
+            if c - R < 0.0 or c + R > period:
                 raise SceneError(
                     f"bodies[{i}].center",
                     (
-                        f"the body (x from {cx - R:g} to {cx + R:g} m) crosses the periodic seam "
-                        f"at x = 0 = {period:g} m, "
-                        "which bodies cannot; move it inside [0, domain.size[0]]"
+                        f"the body ({axis} from {c - R:g} to {c + R:g} m) crosses the periodic seam "
+                        f"at {axis} = 0 = {period:g} m, "
+                        f"which bodies cannot; move it inside [0, domain.size[{k}]]"
                     ),
                 )
 
@@ -655,6 +711,27 @@ def _check_stabilisers(scene):
             )
 
 
+def _check_initial_velocity(scene):
+    ini = scene["initial"]
+    spec = ini["velocity_field"]
+    moving = spec["kind"] != "none" or any(ini["velocity"]) or any(r.get("velocity") for r in ini["regions"])
+    if moving and ini["settle_time"] > 0:
+        raise SceneError(
+            "initial.settle_time",
+            "settling damps every velocity before t = 0, so an initial velocity would be lost; "
+            "set initial.settle_time = 0 or remove the initial velocity",
+        )
+    if moving and not scene["physics"]["motion"]:
+        raise SceneError(
+            "initial.velocity_field" if spec["kind"] != "none" else "initial.velocity",
+            "an initial velocity needs moving particles; set physics.motion = true or remove it",
+        )
+    if spec["kind"] == "file":
+        from psph.io.points import read_velocity_points
+
+        read_velocity_points(spec["path"], spec["step"])  # a bad file is reported before any rank starts
+
+
 CROSS_CHECKS = (
     _check_name,
     _check_dx,
@@ -663,6 +740,7 @@ CROSS_CHECKS = (
     _check_periodic,
     _check_density_band,
     _check_stabilisers,
+    _check_initial_velocity,
 )
 
 
@@ -722,6 +800,10 @@ def scene_dimension(scene) -> int:
     return 3 if isinstance(size, (list, tuple)) and len(size) == 3 else 2
 
 
+def _variant_default(value) -> str:
+    return "required" if value is REQUIRED else "optional" if value is None else str(value)
+
+
 def reference(spec=SCHEMA, path=""):
     """Yield (key path, type, default as TOML / 'required' / 'optional', units, doc) per key, for docs."""
     for key, fspec in spec["fields"].items():
@@ -735,10 +817,10 @@ def reference(spec=SCHEMA, path=""):
             default = f"= {fspec['default_from']}" + (f" * {fspec['scale']}" if "scale" in fspec else "")
         else:
             default = "optional" if fspec.get("optional") else "required"
-        if "variants" in spec and key != spec["select"]:
-            users = [c for c, keys in spec["variants"].items() if key in keys]
-            if users:
-                default = ", ".join(f"{c}: {spec['variants'][c][key]}".replace(REQUIRED, "required") for c in users)
+        for select, variants in selectors(spec):
+            users = [c for c, keys in variants.items() if key in keys]
+            if users and key != select:
+                default = ", ".join(f"{c}: {_variant_default(variants[c][key])}" for c in users)
         yield full, fspec["type"], default, fspec.get("units", ""), fspec["doc"]
 
 
@@ -804,13 +886,27 @@ SCHEMA3 = _schema_3d()
 
 def _check_3d(scene):
     """What 3D scenes do not have yet, refused by name."""
-    for side in SIDES_3D:
-        if scene["walls"][side]["type"] in ("periodic", "symmetry"):
+    boundaries = [(f"walls.{side}", scene["walls"][side]) for side in SIDES_3D]
+    boundaries += [(f"bodies[{k}]", body) for k, body in enumerate(scene.get("bodies", []))]
+    for path, spec in boundaries:
+        if spec["type"] not in ("fixed", "adiabatic", "open"):
             raise SceneError(
-                f"walls.{side}.type",
-                f"'{scene['walls'][side]['type']}' walls are not available in 3D scenes yet; "
-                "use 'fixed' or 'adiabatic'",
+                f"{path}.type",
+                f"'{spec['type']}' boundaries are not available in 3D scenes yet; use 'fixed' or 'adiabatic'",
             )
+        if spec["type"] == "fixed" and not _is_number(spec["T"]):
+            raise SceneError(f"{path}.T", "a time-varying T is not available in 3D scenes yet; give a number")
+    for k, region in enumerate(scene["initial"]["regions"]):
+        for key in ("q_volume", "velocity"):
+            if region.get(key):
+                raise SceneError(f"initial.regions[{k}].{key}", "is not available in 3D scenes yet; remove it")
+    ini = scene["initial"]
+    if any(ini["velocity"]) or ini["velocity_field"]["kind"] != "none":
+        raise SceneError(
+            "initial.velocity_field" if ini["velocity_field"]["kind"] != "none" else "initial.velocity",
+            "an initial velocity is not available in 3D scenes yet; remove it",
+        )
+    for side in SIDES_3D:
         if scene["walls"][side]["type"] == "open" and scene["physics"]["motion"]:
             raise SceneError(f"walls.{side}.type", "'open' is allowed only with physics.motion = false")
     stab = scene["stabilisers"]

@@ -6,12 +6,16 @@ any number of ranks. The owned/halo rules are written here once:
 
 each_pair_once   every unordered pair inside the support is visited once (pairs that need an owned
                  particle: i runs over the left halo and the owned range, j over the upper segments of
-                 psph.sph.neighbours.upper_segments); the pair's contribution c goes to i if i is owned
+                 psph.sph.neighbours.upper_segments2/3); the pair's contribution c goes to i if i is owned
                  and `active`, and to j if j is owned and active. For antisymmetric terms (momentum,
                  conduction) add_j subtracts c, for symmetric ones (W_ij) it adds it.
 gather           each owned `active` particle sums over all its neighbours j != i that it `accepts`;
                  `skip` runs on the owned particles that are not active; the loop returns the
                  `reduce` of what `finish` returns (a largest shift, a pair count).
+
+Across a periodic y seam (psph.sph.neighbours.wrapped_row) both loops also walk the row on the other
+side of the seam, with r_i shifted by one period (SHIFTED), so d is the displacement to the image of j:
+the same rules, each pair still once. Without a periodic y those segments are empty (3D has none).
 
 A pass is made from njit hook functions (the term's pair function and its per-particle set-up and
 finish) by pair_loop, which compiles a copy of the loop with the hooks in its globals
@@ -33,7 +37,14 @@ from numba.extending import overload
 
 from psph.jit import specialise
 from psph.physics.fields import Fields
-from psph.sph.neighbours import neighbour_segment2, neighbour_segment3, upper_segments2, upper_segments3
+from psph.sph.neighbours import (
+    neighbour_segment2,
+    neighbour_segment3,
+    upper_segments2,
+    upper_segments3,
+    upper_wrapped_segments,
+    wrapped_segment,
+)
 
 SUPPORT2 = 3  # index of support^2 in the kernel parameters kp = (kernel, h, sigma, support2)
 
@@ -56,6 +67,28 @@ def displacement2(ri, pos, j):
     dx = ri[0] - pos[0][j]
     dy = ri[1] - pos[1][j]
     return (dx, dy), dx * dx + dy * dy
+
+
+@pair_term
+def shifted_y2(ri, shift):
+    """r_i moved by `shift` along y: where r_j's image across a periodic y seam sees it."""
+    return ri[0], ri[1] + shift
+
+
+@pair_term
+def unshifted(ri, shift):
+    return ri
+
+
+@pair_term
+def no_upper_wrapped(nb, i):
+    """No rows across a seam (3D has no periodic y): the empty (a1, b1, a2, b2, shift)."""
+    return 0, 0, 0, 0, 0.0
+
+
+@pair_term
+def no_wrapped(nb, i, s):
+    return 0, 0, 0.0
 
 
 @pair_term
@@ -86,11 +119,25 @@ def upper_range3(bounds, s):
 # What a loop needs of its dimension: the particle's point and a pair's displacement; UPPER(nb, i),
 # the candidates j > i as (b1, a2, b2, ...), whose s-th segment is UPPER_RANGE(bounds, s) and whose
 # first OWN_COLUMN segments lie in i's own cell column (skipped for a halo particle); the SEGMENTS
-# segments SEGMENT(nb, i, s) of a gather.
+# segments SEGMENT(nb, i, s) of a gather; across a periodic y seam the upper segments UPPER_WRAPPED(nb, i),
+# the WRAPPED_SEGMENTS segments WRAPPED(nb, i, s) of a gather and r_i shifted by SHIFTED(ri, shift).
 GEOMETRY_KEYS = ("POINT", "DISPLACEMENT", "UPPER", "UPPER_RANGE", "OWN_COLUMN", "SEGMENT", "SEGMENTS")
+WRAP_KEYS = ("SHIFTED", "UPPER_WRAPPED", "WRAPPED", "WRAPPED_SEGMENTS")
 GEOMETRY = {
-    2: dict(zip(GEOMETRY_KEYS, (point2, displacement2, upper_segments2, upper_range2, 1, neighbour_segment2, 3))),
-    3: dict(zip(GEOMETRY_KEYS, (point3, displacement3, upper_segments3, upper_range3, 2, neighbour_segment3, 9))),
+    2: dict(
+        zip(
+            GEOMETRY_KEYS + WRAP_KEYS,
+            (point2, displacement2, upper_segments2, upper_range2, 1, neighbour_segment2, 3)
+            + (shifted_y2, upper_wrapped_segments, wrapped_segment, 3),
+        )
+    ),
+    3: dict(
+        zip(
+            GEOMETRY_KEYS + WRAP_KEYS,
+            (point3, displacement3, upper_segments3, upper_range3, 2, neighbour_segment3, 9)
+            + (unshifted, no_upper_wrapped, no_wrapped, 0),
+        )
+    ),
 }
 
 
@@ -142,25 +189,32 @@ def each_pair_once(i0, i1, nb, kernel_params, pos, data):
     support2 = kp[SUPPORT2]
     for i in range(0, i1):
         bounds = UPPER(nb, i)  # noqa: F821 (b1, a2, b2, ...): [i + 1, b1), then [a2, b2), ...
+        w1, wb1, wa2, wb2, shift = UPPER_WRAPPED(nb, i)  # noqa: F821 (empty without a periodic y)
         owned = i >= i0
         active_i = owned and ACTIVE(i, data)  # noqa: F821 (hooks: globals of each specialised copy)
         ri = POINT(pos, i)  # noqa: F821
+        ri_wrapped = SHIFTED(ri, shift)  # noqa: F821
         li = LOAD(i, data)  # noqa: F821
         acc = START(i, owned, kp, data)  # noqa: F821
-        for s in range(len(bounds) // 2 + 1):
-            if s == 0:
+        upper = len(bounds) // 2 + 1
+        for s in range(upper + 2):
+            # the upper segments, then own and next column across the periodic y seam
+            if s == 0 or s == upper:
                 if not owned:  # a pair of two halo particles (a halo particle's own column is halo)
                     continue
-                a, b = i + 1, bounds[0]
-            else:
+                a, b, rs = (i + 1, bounds[0], ri) if s == 0 else (w1, wb1, ri_wrapped)
+            elif s < upper:
                 if s < OWN_COLUMN and not owned:  # noqa: F821
                     continue
                 a, b = UPPER_RANGE(bounds, s)  # noqa: F821
+                rs = ri
+            else:
+                a, b, rs = wa2, wb2, ri_wrapped
             for j in range(a, b):
                 active_j = j < i1 and ACTIVE(j, data)  # noqa: F821
                 if not (active_i or active_j):
                     continue
-                d, r2 = DISPLACEMENT(ri, pos, j)  # noqa: F821
+                d, r2 = DISPLACEMENT(rs, pos, j)  # noqa: F821
                 if not r2 < support2:
                     continue
                 c = PAIR(li, j, d, r2, kp, data)  # noqa: F821
@@ -183,12 +237,17 @@ def gather(i0, i1, nb, kernel_params, pos, data):
         ri = POINT(pos, i)  # noqa: F821
         li = LOAD(i, data)  # noqa: F821
         acc = START(i, True, kp, data)  # noqa: F821
-        for s in range(SEGMENTS):  # noqa: F821
-            a, b = SEGMENT(nb, i, s)  # noqa: F821
+        for s in range(SEGMENTS + WRAPPED_SEGMENTS):  # noqa: F821 (then the rows across a periodic y seam)
+            if s < SEGMENTS:  # noqa: F821
+                a, b = SEGMENT(nb, i, s)  # noqa: F821
+                rs = ri
+            else:
+                a, b, shift = WRAPPED(nb, i, s - SEGMENTS)  # noqa: F821
+                rs = SHIFTED(ri, shift)  # noqa: F821
             for j in range(a, b):
                 if j == i or not ACCEPTS(j, data):  # noqa: F821
                     continue
-                d, r2 = DISPLACEMENT(ri, pos, j)  # noqa: F821
+                d, r2 = DISPLACEMENT(rs, pos, j)  # noqa: F821
                 if not r2 < support2:
                     continue
                 acc = PAIR(acc, li, j, d, r2, kp, data)  # noqa: F821

@@ -1,0 +1,119 @@
+"""Boundary temperatures before the rates pass (psph.physics.thermal), in the boundary_condition phase:
+
+held_temperature   T(t) of the held boundaries whose T changes in time (a table or a sinusoid):
+                   at the end of the step (the rates it feeds), at t in the setup;
+wall_temperature   adiabatic (mirror), flux and convective boundaries from the material next to
+                   them, each shifted by one constant so that its total heat is imposed: 0 through
+                   an adiabatic boundary, q A through a flux one, h A (T_inf - T_s) through a
+                   convective one. Wanted with heat and such a boundary.
+"""
+
+import math
+
+import numpy as np
+
+from psph.effects import Stage, effect
+from psph.particles import FLUID, GrowingBuffers
+from psph.physics import thermal
+from psph.physics.boundary_types import CONVECTIVE, FLUX, HELD, MIRROR, fixed
+from psph.physics.conduction import ETA2_OVER_H2
+from psph.physics.fields import Fields
+
+
+def time_varying(b) -> bool:
+    """Is boundary b (psph.scene.layout.Boundary) held at a temperature that changes in time?"""
+    return b.thermal == HELD and not fixed.constant(b.schedule)
+
+
+def _held_wanted(ctx) -> bool:
+    return ctx.physics.heat and any(time_varying(b) for b in ctx.layout.boundaries)
+
+
+def _derived_wanted(ctx) -> bool:
+    return ctx.physics.heat and any(b.thermal in (MIRROR, FLUX, CONVECTIVE) for b in ctx.layout.boundaries)
+
+
+@effect("held_temperature", "boundary_condition", wanted=_held_wanted)
+class HeldTemperature(Stage):
+    name = "held_temperature"
+    fields = Fields(order=("kind", "id", "T"), writes=("T",))
+
+    def __init__(self, layout, in_step: bool):
+        self.boundaries, self.in_step = layout.boundaries, in_step
+        self.ranges = thermal.boundary_table(layout.boundaries)[0]
+
+    @classmethod
+    def build(cls, ctx):
+        return cls(ctx.layout, ctx.loop == "step")
+
+    def run(self, s):
+        t = s.t + s.dt if self.in_step else s.t
+        held = np.array([fixed.held(b.schedule, t) if time_varying(b) else math.nan for b in self.boundaries])
+        kind, ids, T = self.fields.arrays(s.P)
+        thermal.held_temperature(s.i0, s.i1, kind, ids, self.ranges, held, T)
+
+
+@effect("wall_temperature", "boundary_condition", wanted=_derived_wanted)
+class WallTemperature(Stage):
+    """Temperatures of the adiabatic, flux and convective boundaries from the material next to them,
+    each boundary shifted by one constant so that its total heat is the imposed one."""
+
+    name = "wall_temperature"
+    fields = thermal.WALL_TEMPERATURE
+
+    def __init__(self, layout):
+        self.table = thermal.boundary_table(layout.boundaries)
+        # the boundaries whose total heat is imposed: 0 through a mirror, q A through a flux surface,
+        # h A (T_inf - T_s) through a convective one (T_s the weighted mean surface temperature)
+        self.imposed = [k for k, b in enumerate(layout.boundaries) if b.thermal in (MIRROR, FLUX, CONVECTIVE)]
+        self.boundaries = layout.boundaries
+        self.starts = np.array([b.id0 for b in layout.boundaries], dtype=np.int64)
+        self.eta2 = ETA2_OVER_H2 * layout.h * layout.h
+        self.scratch = GrowingBuffers(3)
+        self.work = np.zeros((4, 5))  # the fit's normal equations (psph.physics.thermal)
+        self.shift = np.zeros(len(layout.boundaries))  # flux, convective: one constant
+        self.factor = np.ones(len(layout.boundaries))  # mirror: the factor and the side it applies to
+        self.side = np.zeros(len(layout.boundaries))
+
+    @classmethod
+    def build(cls, ctx):
+        return cls(ctx.layout)
+
+    def imposed_heat(self, b, total_weight, total_surface) -> float:
+        """The heat per second boundary b passes into the material."""
+        boundary = self.boundaries[b]
+        q, h, T_inf = boundary.parameters
+        if boundary.thermal == CONVECTIVE:
+            q = h * (T_inf - total_surface / total_weight)
+        return q * boundary.area if boundary.thermal != MIRROR else 0.0
+
+    def run(self, s):
+        P = s.P
+        scratch = self.scratch.views(len(P))
+        fields = thermal.WALL_TEMPERATURE.arrays(P)
+        thermal.wall_temperature(s.i0, s.i1, s.nb, s.kp, self.eta2, self.table, fields, scratch + (self.work,))
+        sl = s.owned()
+        bound = np.flatnonzero(P["kind"][sl] != FLUID)
+        which = np.searchsorted(self.starts, P["id"][sl][bound], side="right") - 1
+        parts = []
+        for b in self.imposed:
+            rows = s.i0 + bound[which == b]
+            excess = scratch[0][rows]
+            parts += [excess[excess > 0.0], excess[excess < 0.0], scratch[1][rows], scratch[2][rows]]
+        sums = s.domain.comm.exact_sums(parts)
+        self.factor[:], self.side[:], self.shift[:] = 1.0, 0.0, 0.0
+        for k, b in enumerate(self.imposed):
+            positive, negative, total_weight, total_surface = sums[4 * k : 4 * k + 4]
+            if self.boundaries[b].thermal == MIRROR:
+                # the larger side moves towards the means until the two cancel
+                if positive + negative > 0.0:
+                    self.side[b], self.factor[b] = 1.0, -negative / positive
+                elif positive + negative < 0.0:
+                    self.side[b], self.factor[b] = -1.0, -positive / negative
+            elif total_weight != 0.0:
+                # the material gets -scale (excess - shift weight) from the boundary: make it the imposed heat
+                heat = self.imposed_heat(b, total_weight, total_surface)
+                self.shift[b] = (positive + negative + heat / s.conduction_scale) / total_weight
+        ranges = self.table[0]
+        thermal.scale_deviations(s.i0, s.i1, P["kind"], P["id"], ranges, self.factor, self.side, scratch[:2], P["T"])
+        thermal.shift_temperature(s.i0, s.i1, P["kind"], P["id"], ranges, self.shift, P["T"])
