@@ -55,10 +55,10 @@ class State:
 class Pipeline:
     """Setup stages (run once) and step stages (run every step), with halo bookkeeping and timers."""
 
-    def __init__(self, setup, step, domain):
+    def __init__(self, setup, step, domain, dim: int = 2):
         self.setup, self.step, self.domain = setup, step, domain
         # in 3D every y component a stage names comes with its z component (psph.particles.with_third)
-        self.dim = domain.grid.dim
+        self.dim = dim
         self.derived = FIELD_SETS[self.dim].derived
         self.stale = set(self.derived)
         self.timers = {}
@@ -115,7 +115,7 @@ def build_pipeline(scene, layout, domain, settling: bool = False) -> Pipeline:
     for loop in LOOPS:
         ctx = Context(scene, layout, physics, loop, settling)
         loops[loop] = [e.build(ctx) for e in effects.registered() if loop in e.loops and e.wanted(ctx)]
-    return Pipeline(loops["setup"], loops["step"], domain)
+    return Pipeline(loops["setup"], loops["step"], domain, layout.dim)
 
 
 def build_settle_pipeline(scene, layout, domain) -> Pipeline:

@@ -605,3 +605,63 @@ def test_thermal_condition_keys():
     assert out["type"] == "convective" and "T" not in out
     e = error(scene(initial={"regions": [{"shape": "box", "lower": [0, 0], "upper": [1, 1], "T": 1, "q_volume": "x"}]}))
     assert e.path == "initial.regions[0].q_volume"
+
+
+# ------------------------------------------------------------------ 3D scenes: what is 2D only so far
+def _cube_with(change):
+    raw = tomllib.loads(builtin_path("cube-conduction").read_text())
+    change(raw)
+    return raw
+
+
+SPHERE = {"shape": "sphere", "center": [0.005, 0.005, 0.005], "radius": 0.002}
+
+
+@pytest.mark.parametrize(
+    "change, path, text",
+    [
+        (lambda r: r["walls"].update(front={"type": "flux", "q": 100.0}), "walls.front.type", "'flux' boundaries"),
+        (
+            lambda r: r["walls"].update(front={"type": "convective", "h": 10.0, "T_inf": 20.0}),
+            "walls.front.type",
+            "'convective' boundaries",
+        ),
+        (lambda r: r["walls"].update(front={"type": "symmetry"}), "walls.front.type", "'symmetry' boundaries"),
+        (
+            lambda r: r["walls"].update(bottom={"type": "periodic"}, top={"type": "periodic"}),
+            "walls.bottom.type",
+            "'periodic' boundaries",
+        ),
+        (lambda r: r["walls"]["left"].update(T=[[0.0, 20.0], [1.0, 30.0]]), "walls.left.T", "time-varying T"),
+        (lambda r: r.update(bodies=[dict(SPHERE, type="flux", q=10.0)]), "bodies[0].type", "'flux' boundaries"),
+        (
+            lambda r: r["initial"].update(regions=[dict(SPHERE, T=30.0, q_volume=1e3)]),
+            "initial.regions[0].q_volume",
+            "not available in 3D",
+        ),
+        (
+            lambda r: (r["physics"].update(motion=True), r["initial"].update(velocity=[1e-3, 0.0])),
+            "initial.velocity",
+            "initial velocity is not available in 3D",
+        ),
+    ],
+)
+def test_3d_refuses_what_is_2d_only(change, path, text):
+    with pytest.raises(SceneError) as info:
+        validate(_cube_with(change))
+    assert info.value.path == path and text in info.value.message, str(info.value)
+
+
+def test_3d_adiabatic_walls_and_bodies_have_no_conductivity():
+    from psph.scene.layout import build_layout
+
+    raw = _cube_with(lambda r: (r["walls"].update(front={"type": "adiabatic"}), r.update(bodies=[dict(SPHERE)])))
+    raw["bodies"][0]["type"] = "adiabatic"
+    lay = build_layout(validate(raw))
+    P = lay.initial
+    assert lay.dim == 3 and lay.boundaries == ()
+    Lx, Ly, _ = lay.extent
+    front = (P["kind"] == 1) & (P["z"] < 0) & (P["x"] > 0) & (P["x"] < Lx) & (P["y"] > 0) & (P["y"] < Ly)
+    assert front.any() and np.all(P["kappa"][front] == 0.0)
+    assert np.all(P["kappa"][(P["kind"] == 1) & (P["z"] > 0)] == math.inf)  # the held walls: reservoirs
+    assert np.all(P["kappa"][P["kind"] == 2] == 0.0)
