@@ -16,7 +16,7 @@ def rates_of(sim, names):
     saved = {f: P[f].copy() for f in ("ax", "ay", "dUdt")}
     for f in saved:
         P[f][:] = np.nan  # what a pass leaves unwritten shows
-    scratch = tuple(np.empty(len(P)) for _ in range(sum(rates.TERMS[n].scratch for n in names)))
+    scratch = tuple(np.empty(len(P)) for _ in range(sum(rates.TERMS[n].scratch_count(P.dim) for n in names)))
     physics = SimpleNamespace(viscous=True)
     rates.interaction_rates(s.i0, s.i1, s.nb, s.kp, names, P, scratch, s, physics)
     out = {f: P[f][s.owned()].copy() for f in saved}
@@ -41,11 +41,15 @@ def test_the_composed_pass_gives_each_terms_rates_bit_for_bit():
 
 def test_a_pass_holds_only_its_terms():
     heat_only = rates.rates_pass(("conduction",))
-    hooks = {k: v for k, v in heat_only.py_func.__globals__.items() if k in ("LOAD", "PAIR", "FINISH")}
+    hooks = {k: v for k, v in heat_only.copies[2].py_func.__globals__.items() if k in ("LOAD", "PAIR", "FINISH")}
     pair_hook = hooks["PAIR"].py_func.__globals__["TERMS_PAIR"]
     assert pair_hook is conduction.TERM.hooks["PAIR"]
     assert rates.chain([conduction.TERM]) is conduction.TERM.hooks
     composed = rates.fields_of(("momentum", "conduction"))
     assert composed.writes == ("ax", "ay", "dUdt")
     assert composed.halo == ("p", "n", "vx", "vy", "wall_vx", "wall_vy", "T")
-    assert rates.fields_of(("conduction",)).halo == ("T", "n") and momentum.TERM.scratch == 3
+    assert (
+        rates.fields_of(("conduction",)).halo == ("T", "n")
+        and momentum.TERM.scratch_count(2) == 3
+        and momentum.TERM.scratch_count(3) == 4
+    )
