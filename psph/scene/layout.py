@@ -291,7 +291,7 @@ def _material(scene):
         for region in scene["initial"].get("regions", []):
             mask = region_mask(region, *pos)
             T[mask] = region["T"]
-            for k in PROPERTIES:
+            for k in PROPERTIES + ("q_volume",):
                 if region.get(k) is not None:
                     props[k][mask] = region[k]
             if region.get("velocity") is not None:
@@ -399,6 +399,9 @@ def _groups(scene, geo) -> list:
 
     xs, ys = _lattice(0, nx, 0, ny, dx)
     keep = np.ones(xs.shape, bool)
+    filled = np.ones(xs.shape, bool)  # no fluid in empty regions; the last region holding a point decides
+    for region in scene["initial"].get("regions", []):
+        filled[region_mask(region, xs, ys)] = not region.get("empty")
     bodies = []
     for body in scene.get("bodies", []):
         (cx, cy), R = body["center"], body["radius"]
@@ -408,7 +411,7 @@ def _groups(scene, geo) -> list:
         keep &= r >= R
 
     material = _material(scene)
-    groups = [_Group(FLUID, (xs[keep], ys[keep]), material)]
+    groups = [_Group(FLUID, (xs[keep & filled], ys[keep & filled]), material)]
 
     walls = scene["walls"]
     Lx, Ly = nx * dx, ny * dx

@@ -32,6 +32,7 @@ CASES = [
     ("builtin/cavity-boussinesq", _B / "cavity.toml", ("flow.buoyancy=boussinesq",)),
     ("builtin/cooling-slab", _B / "cooling-slab.toml", ()),
     ("builtin/cube-conduction", _B / "cube-conduction.toml", ()),
+    ("builtin/dam-break", _B / "dam-break.toml", ()),
     ("builtin/demo", _B / "demo.toml", ()),
     ("builtin/demo-3d", _B / "demo-3d.toml", ()),
     ("builtin/heated-box", _B / "heated-box.toml", SETTLE),
@@ -40,6 +41,7 @@ CASES = [
     ("builtin/rayleigh-benard", _B / "rayleigh-benard.toml", ()),
     ("builtin/solid-conduction", _B / "solid-conduction.toml", ()),
     ("builtin/taylor-green", _B / "taylor-green.toml", ()),
+    ("builtin/still-pool", _B / "still-pool.toml", ()),
     ("test/buoyant-blob", _T / "buoyant-blob.toml", ()),
     ("test/channel-y", _T / "channel-y.toml", ()),
     ("test/conduction-halfplanes", _T / "conduction-halfplanes.toml", ()),
@@ -55,6 +57,7 @@ CASES = [
     ("test/shear-mode", _T / "shear-mode.toml", ()),
     ("test/slosh-small", _T / "slosh-small.toml", ()),
     ("test/slosh-small-3d", _T / "slosh-small-3d.toml", ()),
+    ("test/spill", _T / "spill.toml", ()),
     ("stability/conduction-dt", _S / "conduction-dt.toml", ()),
     ("stability/conductivity-jump", _S / "conductivity-jump.toml", ()),
     ("stability/gamma7-energy", _S / "gamma7-energy.toml", ()),
@@ -64,6 +67,16 @@ CASES = [
     ("option/delta-sph", _S / "tension-tank.toml", ("particles.density=continuity", "stabilisers.delta_sph=0.1")),
     ("option/hydrostatic-reference", _B / "demo.toml", ("physics.hydrostatic_reference=true",)),
     ("option/motion-off", _B / "demo.toml", ("physics.motion=false",)),
+    (
+        "option/surface-shifting",
+        _B / "still-pool.toml",
+        (
+            "particles.density=summation",
+            "stabilisers.delta_sph=0",
+            "stabilisers.shifting=0.5",
+            "checks.density_band=[0.3,2.0]",  # a summed n is short at the surface
+        ),
+    ),
 ]
 
 
