@@ -100,8 +100,10 @@ class Outflow(Stage):
 
 
 def hydrostatic_start_wanted(ctx) -> bool:
+    if not (wanted(ctx) and continuity(ctx)):  # (3D scenes have neither so far: psph.scene.schema)
+        return False
     gx, gy = (float(g) for g in ctx.scene["physics"]["gravity"])
-    return wanted(ctx) and continuity(ctx) and gx == 0.0 and gy < 0.0
+    return gx == 0.0 and gy < 0.0
 
 
 @effect("hydrostatic_start", "density", wanted=hydrostatic_start_wanted, loops=("setup",))

@@ -7,6 +7,7 @@ from psph.physics.fields import Fields
 from psph.physics.stabilisers import density_diffusion_pair, hydrostatic_diffusion_pair
 from psph.sph.kernels import kernel_f, kernel_w
 from psph.sph.pairs import pair_loop, pair_term
+from psph.sph.vectors import at, dot, sub, vector_kernel
 
 
 # --- summation: n_i = sum_j W_ij, each pair once (W_ij added to both particles); data = (n,)
@@ -52,20 +53,20 @@ _summation = pair_loop(
 )
 
 
-SUMMATION = Fields(order=("x", "y", "n"), writes=("n",), halo=("x", "y"))
+SUMMATION = Fields(order=("r", "n"), writes=("n",), halo=("x", "y"))
 
 
-@njit(cache=True)
+@vector_kernel
 def number_density(i0, i1, nb, kp, fields):
     """n_i = sum over all neighbours j (self included) of W(r_ij), on owned particles.
 
     The left halo [0, i0) takes part as the lower particle of its pairs with owned ones
     (psph.sph.pairs.each_pair_once), so only owned entries are written. fields: the arrays of SUMMATION.
     """
-    x, y, n = fields
+    r, n = fields
     for i in range(i0, i1):
         n[i] = 0.0
-    _summation(i0, i1, nb, kp, (x, y), (n,))
+    _summation(i0, i1, nb, kp, r, (n,))
 
 
 MASS_DENSITY = Fields(order=("m", "n", "rho"), writes=("rho",))
@@ -77,8 +78,9 @@ def mass_density(i0, i1, m, n, rho):
         rho[i] = m[i] * n[i]
 
 
-# --- continuity: dn_i/dt gathered over all neighbours; data = (diffusion, kind, vx, vy, n, dndt),
+# --- continuity: dn_i/dt gathered over all neighbours; data = (diffusion, kind, v, n, dndt),
 # diffusion = (2 delta h c0, g_x / c0^2, g_y / c0^2): the hydrostatic correction is off where g/c0^2 = 0
+# (continuity density is 2D only so far: psph.scene.schema)
 @pair_term
 def _is_fluid(i, data):
     return data[1][i] == FLUID
@@ -86,7 +88,7 @@ def _is_fluid(i, data):
 
 @pair_term
 def _rate_skip(i, data):
-    data[5][i] = 0.0
+    data[4][i] = 0.0
 
 
 @pair_term
@@ -97,11 +99,11 @@ def _rate_start(i, owned, kp, data):
 @pair_term
 def _rate_pair(total, li, j, d, r2, kp, data):
     kernel, h, sigma, support2, inv_h = kp
-    diffusion, kind, vx, vy, n, dndt = data
+    diffusion, kind, v, n, dndt = data
     coefficient, hydro_x, hydro_y = diffusion
     i = li
     F = kernel_f(kernel, (r2**0.5) * inv_h, sigma, h)
-    total += ((vx[i] - vx[j]) * d[0] + (vy[i] - vy[j]) * d[1]) * F
+    total += dot(sub(at(v, i), at(v, j)), d) * F
     if coefficient > 0.0:
         if hydro_x != 0.0 or hydro_y != 0.0:
             n_ji = -n[i] * (hydro_x * d[0] + hydro_y * d[1])
@@ -113,7 +115,7 @@ def _rate_pair(total, li, j, d, r2, kp, data):
 
 @pair_term
 def _rate_finish(i, total, data):
-    data[5][i] = total
+    data[4][i] = total
     return 0.0
 
 
@@ -135,10 +137,10 @@ _rate = pair_loop(
 )
 
 
-CONTINUITY = Fields(order=("kind", "x", "y", "vx", "vy", "n", "dndt"), writes=("dndt",), halo=("x", "y", "vx", "vy"))
+CONTINUITY = Fields(order=("kind", "r", "v", "n", "dndt"), writes=("dndt",), halo=("x", "y", "vx", "vy"))
 
 
-@njit(cache=True)
+@vector_kernel
 def number_density_rate(i0, i1, nb, kp, diffusion, fields):
     """particles.density = "continuity": dn_i/dt = sum_j (v_i - v_j) . grad_i W_ij on owned fluid
     particles, the time derivative of the summation n_i = sum_j W_ij (boundary particles move
@@ -146,5 +148,5 @@ def number_density_rate(i0, i1, nb, kp, diffusion, fields):
     term of psph.physics.stabilisers (it reads n of the halo too); diffusion = (2 delta h c0,
     g_x / c0^2, g_y / c0^2), the last two 0 but at a free surface (the hydrostatic correction).
     Boundary particles get 0: their n comes from the wall condition. fields: the arrays of CONTINUITY."""
-    kind, x, y, vx, vy, n, dndt = fields
-    _rate(i0, i1, nb, kp, (x, y), (diffusion, kind, vx, vy, n, dndt))
+    kind, r, v, n, dndt = fields
+    _rate(i0, i1, nb, kp, r, (diffusion, kind, v, n, dndt))
