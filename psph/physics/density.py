@@ -92,11 +92,6 @@ def _rate_skip(i, data):
 
 
 @pair_term
-def _rate_start(i, owned, kp, data):
-    return 0.0
-
-
-@pair_term
 def _rate_pair(total, li, j, d, r2, kp, data):
     kernel, h, sigma, support2, inv_h = kp
     diffusion, kind, v, n, dndt = data
@@ -131,7 +126,6 @@ _rate = pair_loop(
     ACTIVE=_is_fluid,
     SKIP=_rate_skip,
     LOAD=_index,
-    START=_rate_start,
     PAIR=_rate_pair,
     FINISH=_rate_finish,
 )

@@ -288,11 +288,6 @@ def _material_j(j, data):
 
 
 @pair_term
-def _zero_start(i, owned, kp, data):
-    return 0.0
-
-
-@pair_term
 def _crossing(acc, li, j, d, r2, kp, data):
     kernel, h, sigma, support2, inv_h = kp
     eta2, ranges, rates, kind, ids, T, kappa, n = data
@@ -322,7 +317,6 @@ _heat_crossing = pair_loop(
     ACTIVE=_boundary,
     ACCEPTS=_material_j,
     LOAD=_index,
-    START=_zero_start,
     PAIR=_crossing,
     FINISH=_tally,
 )
