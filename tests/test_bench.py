@@ -46,27 +46,7 @@ def test_sizes_steps_and_table():
 @pytest.mark.slow
 def test_bench_command_with_two_sizes_writes_json(tmp_path):
     out = tmp_path / "bench.json"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "psph",
-            "bench",
-            "--particles",
-            "400,900",
-            "--steps",
-            "2",
-            "--repeat",
-            "1",
-            "--np",
-            "1",
-            "--json",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    proc = bench_command("--json", str(out), particles="400,900", timeout=600)
     assert proc.returncode == 0, proc.stderr
     assert "O(N) scaling" in proc.stdout
     # the product's own figures only: no targets, no ratio to another code's stored figure
@@ -77,7 +57,7 @@ def test_bench_command_with_two_sizes_writes_json(tmp_path):
     assert result["startup"]["first_step_seconds"] > 0 and result["baseline"]["speedup"] > 1
 
 
-def bench_command(*extra, timeout=1800):
+def bench_command(*extra, particles="400", timeout=1800):
     return subprocess.run(
         [
             sys.executable,
@@ -85,7 +65,7 @@ def bench_command(*extra, timeout=1800):
             "psph",
             "bench",
             "--particles",
-            "400",
+            particles,
             "--steps",
             "2",
             "--repeat",
