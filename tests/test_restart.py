@@ -300,3 +300,30 @@ def test_every_run_writes_an_xdmf_index_of_its_snapshots(box):
                     assert item.get("Dimensions") == " ".join(map(str, g[dataset].shape))
             n = int(grid.find("Topology").get("NumberOfElements"))
             assert n == f[f"Step#{index}/x"].shape[0]
+
+
+def _written_by_an_older_version(box, name):
+    """A stopped run whose stored scene lacks stabilisers.artificial_viscosity, as files written
+    before that key existed do."""
+    out = stopped_copy(box, name)
+    with h5py.File(out / "snapshots.h5", "r+") as f:
+        text = f.attrs["scene"]
+        text = text.decode() if isinstance(text, bytes) else str(text)
+        lines = [line for line in text.splitlines() if not line.startswith("artificial_viscosity")]
+        assert len(lines) == len(text.splitlines()) - 1
+        f.attrs["scene"] = "\n".join(lines) + "\n"
+    return out
+
+
+def test_a_run_written_before_a_key_existed_restarts_with_its_default(box):
+    base, scene = box
+    out = _written_by_an_older_version(box, "older-version")
+    run(scene, out, restart=True)
+    assert_same_final_state(base / "full", out)
+
+
+def test_a_key_added_since_is_still_checked_against_its_default(box):
+    _, scene = box
+    out = _written_by_an_older_version(box, "older-version-changed")
+    with pytest.raises(InputError, match=r"stabilisers.artificial_viscosity: 0.05 here but 0 in the run"):
+        run(scene, out, ["stabilisers.artificial_viscosity=0.05"], restart=True)

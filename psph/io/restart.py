@@ -215,9 +215,10 @@ def check_scene(point: RestartPoint, scene: dict) -> None:
     if not point.scene_toml:
         return  # a file without its scene (written by hand): nothing to compare with
     try:
-        stored = dict(_flat(tomllib.loads(point.scene_toml)))
+        stored_scene = tomllib.loads(point.scene_toml)
     except tomllib.TOMLDecodeError:
         return
+    stored = dict(_flat(_with_new_defaults(stored_scene)))
     given = dict(_flat(scene))
     for key in sorted(set(stored) | set(given)):
         if key in RESTART_MAY_CHANGE:
@@ -229,6 +230,19 @@ def check_scene(point: RestartPoint, scene: dict) -> None:
                 f"restart may change only {', '.join(RESTART_MAY_CHANGE)} (--end-time among them): restart "
                 "with the scene and --set values that wrote it, or start a new run with --out"
             )
+
+
+def _with_new_defaults(stored: dict) -> dict:
+    """The stored scene as this version reads it: a key added since the run was written gets its
+    default, which is what that run computed (a new stabiliser defaults to off), so a run from an
+    older version continues; a stored scene this version refuses is compared as written."""
+    from psph.errors import SceneError
+    from psph.scene.schema import validate
+
+    try:
+        return validate(stored)
+    except SceneError:
+        return stored
 
 
 def _shown(value) -> str:
