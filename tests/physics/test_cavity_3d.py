@@ -107,3 +107,28 @@ def test_a_few_steps_of_the_cube_are_finite_and_heat_leaves_the_hot_face(tmp_pat
     assert cli_main(["measure", str(tmp_path), "nusselt"]) == 0
     out = capsys.readouterr().out
     assert "Nu_hot" in out and "Tric" in out and "Fusegi" in out
+
+
+def test_the_laplacians_on_the_cube_lattice_and_on_a_run(tmp_path, capsys):
+    """tests/physics/cavity_operators.py (the Laplacians on a run's particles): on the lattice the interior
+    rates are exact for quadratics (the lattice calibration) and a linear T between the held faces conducts
+    with no rate at any row; on the particles of a run the same pass runs and stays finite."""
+    from cavity_operators import OnParticles, report
+
+    sc = load_scene("cavity-3d", COARSE + ["time.max_steps=20", "time.output_interval=1e-4"])
+    Simulation(sc, Comm(), out_dir=str(tmp_path)).run()
+    run = OnParticles(str(tmp_path), lattice=True)
+    x, y, _ = run.r
+    inner, uniform = run.away(0, 1, 2), run.rates(0.5 + 0 * x)
+    assert inner.sum() == 8  # 10 across: 2 per axis are 2h + dx from every face
+    quadratic = run.rates(0.5 + 0.1 * x * x)
+    ratio = (quadratic["dUdt"] - uniform["dUdt"]) * quadratic["rho"] / 0.2
+    assert ratio[inner] == pytest.approx(1.0, abs=1e-6)  # round-off of the difference
+    shear = run.rates(0.5 + 0 * x, {"vx": 1e-3 * y * y})
+    ratio = (shear["ax"] - uniform["ax"]) * shear["rho"] / (run.mat["mu"] * 2e-3)
+    assert ratio[inner] == pytest.approx(1.0, abs=1e-6)  # round-off of the difference
+    linear = run.rates(1.0 - x)
+    assert np.abs(linear["dUdt"][run.fluid & run.away(1, 2)]).max() < 1e-9
+    report(str(tmp_path))  # the run's own particles
+    out = capsys.readouterr().out
+    assert out.count("rate / exact") == 14 and "nan" not in out
