@@ -1,7 +1,7 @@
-"""The solver's two Laplacians on the particles of a cavity run (docs/CAVITY-3D.md, "Why the Ra = 1e4
-ladder goes below Tric et al."): known fields are put on the fluid of the run's last snapshot (or of the
-scene's lattice), the set-up stages compute the rates with the run's walls, and each rate is divided by its
-exact value.
+"""The solver's two Laplacians on the particles of a cavity run (docs/CAVITY-3D.md, "Fourth part": what
+the Ra = 1e4 ladder's fall below Tric et al. is not): known fields are put on the fluid of the run's last
+snapshot (or of the scene's lattice), the set-up stages compute the rates with the run's walls, and each
+rate is divided by its exact value.
 
 * interior (every fluid particle 2h + dx from every face): T = 0.5 + 0.1 f and v = 1e-3 f along one axis for
   f = x^2, y^2, z^2 (exact Laplacian 2); the rate of the field less the rate of the uniform field;
