@@ -1,4 +1,4 @@
-"""The solver's two Laplacians on the particles of a cavity run (docs/CAVITY-3D.md, "Fourth part": what
+"""The solver's two Laplacians on the particles of a `cavity-3d` run (docs/CAVITY-3D.md, "Fourth part": what
 the Ra = 1e4 ladder's fall below Tric et al. is not): known fields are put on the fluid of the run's last
 snapshot (or of the scene's lattice), the set-up stages compute the rates with the run's walls, and each
 rate is divided by its exact value.
@@ -40,6 +40,7 @@ class OnParticles:
         self.saved = {k: s.P[k][self.sl].copy() for k in ("U", "vx", "vy", "vz")}
         p = self.scene["particles"]
         self.dx, self.h = p["dx"], p["dx"] * p["h_over_dx"]
+        self.size = self.scene["domain"]["size"]
         self.mat = self.scene["material"]
 
     def rates(self, T, v=None):
@@ -56,7 +57,7 @@ class OnParticles:
         far = 2 * self.h + self.dx
         keep = self.fluid.copy()
         for a in axes:
-            keep &= (self.r[a] > far) & (self.r[a] < 1.0 - far)
+            keep &= (self.r[a] > far) & (self.r[a] < self.size[a] - far)
         return keep
 
     def rows(self, axis, count=4):

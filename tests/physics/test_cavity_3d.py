@@ -128,7 +128,7 @@ def test_the_laplacians_on_the_cube_lattice_and_on_a_run(tmp_path, capsys):
     ratio = (shear["ax"] - uniform["ax"]) * shear["rho"] / (run.mat["mu"] * 2e-3)
     assert ratio[inner] == pytest.approx(1.0, abs=1e-6)  # round-off of the difference
     linear = run.rates(1.0 - x)
-    assert np.abs(linear["dUdt"][run.fluid & run.away(1, 2)]).max() < 1e-9
+    assert np.abs(linear["dUdt"][run.away(1, 2)]).max() < 1e-9
     report(str(tmp_path))  # the run's own particles
     out = capsys.readouterr().out
     assert out.count("rate / exact") == 14 and "nan" not in out
