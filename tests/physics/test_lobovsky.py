@@ -24,3 +24,35 @@ def test_the_first_impact_on_the_wall_sensors(tmp_path):
         assert abs(rows[name]["err_time"]) < 0.05, rows[name]
     assert abs(rows["p3"]["err_level"]) < 0.15, rows["p3"]
     assert abs(rows["p1"]["err_level"]) < 0.25, rows["p1"]
+
+
+@pytest.mark.slow
+def test_the_3d_tank_follows_the_2d_column(tmp_path):
+    """lobovsky-3d: the column spans the tank's width between free-slip walls, so the flow is the 2D scene's
+    until the impact: at H/10 (about 40 CPU s) its surge front is the 2D scene's (same dx and h/dx) within 3 %
+    at every snapshot before the impact, and the sensors see the surge arrive within 2 % of the same time.
+    A tank of the wrong length or a column of the wrong size, or walls that hold the fluid back, would not.
+    Its probes stand at the experiment's sensors, so `study` and `measure impact` score it."""
+    from psph.scene.layout import build_layout
+    from psph.studies.impact import impact_reference, sensor_of
+    from psph.studies.surge import history
+
+    tank = load_scene("lobovsky-3d", ["particles.dx=0.03", "time.end=0.48", "time.output_interval=0.04"])
+    assert build_layout(tank).dim == 3 and impact_reference(tank) is not None
+    assert [sensor_of(tank, p["at"]) for p in tank["probes"]] == [0.003, 0.003, 0.03]
+    assert all(p["at"][2] == 0.5 * tank["domain"]["size"][2] for p in tank["probes"])  # the centre line
+    column = load_scene(
+        "lobovsky", ["particles.dx=0.03", "particles.h_over_dx=1.3", "time.end=0.48", "time.output_interval=0.04"]
+    )
+    runs = {}
+    for name, sc in (("3d", tank), ("2d", column)):
+        simulation(sc, tmp_path / name).run()
+        runs[name] = (history(str(tmp_path / name)), {r["probe"]: r for r in impacts(str(tmp_path / name))})
+    fronts = {name: [r["z_over_a"] for r in rows if r["time"] < 0.44] for name, (rows, _) in runs.items()}
+    assert len(fronts["3d"]) == len(fronts["2d"]) == 11
+    for z3, z2 in zip(fronts["3d"], fronts["2d"]):
+        assert abs(z3 / z2 - 1.0) < 0.03, (fronts["3d"], fronts["2d"])
+    assert fronts["3d"][-1] > 1.4 / 0.6  # the surge is near the far wall (x = 1.61 m) by t = 0.4 s
+    for probe in ("p1", "p3"):
+        rise3, rise2 = runs["3d"][1][probe]["T_rise"], runs["2d"][1][probe]["T_rise"]
+        assert abs(rise3 / rise2 - 1.0) < 0.02, (probe, rise3, rise2)

@@ -61,6 +61,7 @@ CASES = [
     ("builtin/taylor-green", _B / "taylor-green.toml", ()),
     ("builtin/still-pool", _B / "still-pool.toml", ()),
     ("builtin/lobovsky", _B / "lobovsky.toml", ()),
+    ("builtin/lobovsky-3d", _B / "lobovsky-3d.toml", ("particles.dx=0.02",)),  # H/15: 25 steps of 3 375 fluid
     ("builtin/hot-fill", _B / "hot-fill.toml", ()),
     ("test/buoyant-blob", _T / "buoyant-blob.toml", ()),
     ("test/channel-y", _T / "channel-y.toml", ()),
