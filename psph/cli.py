@@ -308,7 +308,9 @@ def parser(prog="psph"):
     p.add_argument("--average", type=_count(1), default=1, help="average over this many snapshots ending at --step")
     p.add_argument("--history", action="store_true", help="one line per snapshot instead (is it steady?)")
     p.add_argument("--csv", help="write the table here")
-    p.add_argument("--png", help="draw the errors against de Vahl Davis here")
+    p.add_argument(
+        "--png", help="draw the errors against de Vahl Davis here (impact: the probes' pressure records at the sensors)"
+    )
     p.add_argument("--json", help="write the measures as JSON here")
     return ap
 

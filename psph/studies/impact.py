@@ -87,8 +87,9 @@ def sensor_of(scene, at):
     return next((y for y in LOBOVSKY_2014["sensors"] if abs(float(at[1]) - y) <= SENSOR_TOLERANCE), None)
 
 
-def impacts(out) -> list:
-    """One row per probe of a run: its first peak and the errors against the sensor it stands at."""
+def probe_records(out) -> tuple:
+    """(scene, H, g, rho0, {probe name: (t, p)}) of a run: each probe's record as its sensor reports it
+    (`sampled` at the probe's sample_rate). H is the height of the first snapshot's fluid."""
     from psph.io.diagnostics import read_diagnostics
     from psph.io.snapshots import read_snapshot
     from psph.studies.measures import _h5_path, complete_indices, read_state
@@ -102,9 +103,19 @@ def impacts(out) -> list:
     g = math.hypot(*(float(v) for v in scene["physics"]["gravity"]))
     rho0 = float(scene["material"]["rho0"])
     record = read_diagnostics(os.path.join(os.path.dirname(h5), "probes.csv"))
+    series = {
+        probe["name"]: sampled(record["time"], record[probe["name"]], float(probe.get("sample_rate") or 0.0))
+        for probe in scene.get("probes", [])
+    }
+    return scene, H, g, rho0, series
+
+
+def impacts(out) -> list:
+    """One row per probe of a run: its first peak and the errors against the sensor it stands at."""
+    scene, H, g, rho0, series = probe_records(out)
     rows = []
     for probe in scene.get("probes", []):
-        t, p = sampled(record["time"], record[probe["name"]], float(probe.get("sample_rate") or 0.0))
+        t, p = series[probe["name"]]
         rise, T_peak, level = first_peak(t, p, g, H, rho0)
         mean = impact_mean(t, p, g, H, rho0, rise)
         sensor = sensor_of(scene, probe["at"])
@@ -128,6 +139,53 @@ def impacts(out) -> list:
             )
         )
     return rows
+
+
+def plot_impacts(path, outs, labels=None) -> str:
+    """The runs' pressure records at the Lobovsky sensors, p / (rho0 g H) against T = t sqrt(g / H): one
+    panel per sensor (3 mm, 30 mm), one line per probe standing at it (as its face and sample rate read
+    it), each run's first peak marked; the experiment's first peak as a star inside the box of the
+    targets (time within 5 %, level within 15 %)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Rectangle
+
+    sensors = sorted(LOBOVSKY_2014["sensors"])
+    fig = Figure(figsize=(6.0 * len(sensors), 4.6), dpi=110)
+    FigureCanvasAgg(fig)
+    axes = [fig.add_subplot(1, len(sensors), k + 1) for k in range(len(sensors))]
+    for ax, sensor in zip(axes, sensors):
+        T_ref, level_ref, _ = LOBOVSKY_2014["sensors"][sensor]
+        ax.add_patch(
+            Rectangle((0.95 * T_ref, 0.85 * level_ref), 0.1 * T_ref, 0.3 * level_ref, color="0.85", zorder=0, lw=0)
+        )
+        ax.plot([T_ref], [level_ref], "*", color="black", ms=14, zorder=5, label="Lobovsky et al. (2014), first peak")
+    for k, out in enumerate(outs):
+        scene, H, g, rho0, series = probe_records(out)
+        name = labels[k] if labels else os.path.basename(os.path.normpath(str(out)).removesuffix("/snapshots.h5"))
+        for probe in scene.get("probes", []):
+            sensor = sensor_of(scene, probe["at"])
+            if sensor is None:
+                continue
+            ax = axes[sensors.index(sensor)]
+            t, p = series[probe["name"]]
+            T, level = np.asarray(t) * math.sqrt(g / H), np.asarray(p) / (rho0 * g * H)
+            line = ax.plot(T, level, lw=1.0, label=f"{name}: {probe['name']}")[0]
+            _, T_peak, peak = first_peak(t, p, g, H, rho0)
+            if math.isfinite(T_peak):
+                ax.plot([T_peak], [peak], "o", color=line.get_color(), ms=6, markeredgecolor="black", mew=0.6)
+    for ax, sensor in zip(axes, sensors):
+        T_ref = LOBOVSKY_2014["sensors"][sensor][0]
+        ax.set_xlim(T_ref - 0.6, T_ref + 1.4)
+        ax.set_xlabel("T = t sqrt(g / H)")
+        ax.set_ylabel("p / (rho0 g H)")
+        ax.set_title(f"sensor at {1e3 * sensor:g} mm (grey: time within 5 %, level within 15 %)", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    fig.suptitle("wall pressure at the Lobovsky sensors; " + LOBOVSKY_2014["source"], fontsize=8)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.savefig(path)
+    return path
 
 
 def format_impacts(rows) -> str:
@@ -177,4 +235,6 @@ def run_impact(args) -> int:
             f"T = t sqrt(g/H), p / (rho0 g H); mean: over {MEAN_WINDOW} in T from the rise; reference: "
             + LOBOVSKY_2014["source"]
         )
+    if args.png:
+        print(f"wrote {plot_impacts(args.png, args.out)}")
     return 0

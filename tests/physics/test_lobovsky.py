@@ -32,7 +32,7 @@ def test_the_3d_tank_follows_the_2d_column(tmp_path):
     until the impact: at H/10 (about 40 CPU s) its surge front is the 2D scene's (same dx and h/dx) within 3 %
     at every snapshot before the impact, and the sensors see the surge arrive within 2 % of the same time.
     A tank of the wrong length or a column of the wrong size, or walls that hold the fluid back, would not.
-    Its probes stand at the experiment's sensors, so `study` and `measure impact` score it."""
+    Its probes stand at the experiment's sensors, so `study` and `measure impact` score it (and draw it)."""
     from psph.scene.layout import build_layout
     from psph.studies.impact import impact_reference, sensor_of
     from psph.studies.surge import history
@@ -56,3 +56,8 @@ def test_the_3d_tank_follows_the_2d_column(tmp_path):
     for probe in ("p1", "p3"):
         rise3, rise2 = runs["3d"][1][probe]["T_rise"], runs["2d"][1][probe]["T_rise"]
         assert abs(rise3 / rise2 - 1.0) < 0.02, (probe, rise3, rise2)
+    # `measure OUT... impact --png`: both runs' records at the two sensors, one PNG
+    from psph.studies.impact import plot_impacts
+
+    png = plot_impacts(str(tmp_path / "impact.png"), [str(tmp_path / "3d"), str(tmp_path / "2d")])
+    assert (tmp_path / "impact.png").stat().st_size > 20_000 and png.endswith("impact.png")
