@@ -9,6 +9,7 @@ from psph.errors import BlowUp, Interrupted, PsphError, UsageError
 
 COMMANDS = ("case", "list", "check", "plot", "bench", "study", "sweep", "compare-eos", "dtconst", "measure", "plan")
 EXIT_INPUT, EXIT_BLOWUP, EXIT_CRASH = 2, 3, 1
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE: what a shell reports for a tool whose reader went away
 
 
 DEMO = "demo"
@@ -353,6 +354,14 @@ def main(argv=None, prog="psph"):
         if comm is not None and comm.size > 1:
             comm.abort(130)
         return 130
+    except BrokenPipeError:
+        # whoever read the output has gone (`| head`): stop quietly, as a tool ended by SIGPIPE does; the
+        # output that cannot be flushed goes nowhere instead of raising again at exit
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        if comm is not None and comm.size > 1:
+            comm.abort(EXIT_BROKEN_PIPE)
+        return EXIT_BROKEN_PIPE
     except ArithmeticError as e:
         # values each in range whose combination still overflows or divides by zero on some rank
         # (the rest may be waiting in a collective call: end the job)

@@ -143,3 +143,18 @@ def test_blow_up_stops_with_exit_3_and_keeps_earlier_snapshots(tmp_path):
 
     log = json.loads((out / "run.json").read_text())
     assert log["status"] == "blow-up" and log["message"] == msg.removeprefix("psph: ")
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly():
+    """`python -m psph list | head -0`: the output's reader has gone before the first line, so writing it
+    fails (EPIPE); psph stops with 141 (128 + SIGPIPE, as a shell tool ends) and no traceback."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "psph", "list"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=dict(os.environ, PYTHONPATH=str(ROOT)),
+    )
+    proc.stdout.close()  # before the interpreter has started: its first write meets a closed pipe
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141, err
+    assert "Traceback" not in err and "Error" not in err, err
