@@ -37,13 +37,13 @@ def test_the_3d_tank_follows_the_2d_column(tmp_path):
     from psph.studies.impact import impact_reference, sensor_of
     from psph.studies.surge import history
 
-    tank = load_scene("lobovsky-3d", ["particles.dx=0.03", "time.end=0.48", "time.output_interval=0.04"])
+    # both at h = 1.3 dx (the scene's is 2 dx): the test checks the tank, and the narrower support costs 2.3 times less
+    cheap = ["particles.dx=0.03", "particles.h_over_dx=1.3", "time.end=0.48", "time.output_interval=0.04"]
+    tank = load_scene("lobovsky-3d", cheap)
     assert build_layout(tank).dim == 3 and impact_reference(tank) is not None
     assert [sensor_of(tank, p["at"]) for p in tank["probes"]] == [0.003, 0.003, 0.03]
     assert all(p["at"][2] == 0.5 * tank["domain"]["size"][2] for p in tank["probes"])  # the centre line
-    column = load_scene(
-        "lobovsky", ["particles.dx=0.03", "particles.h_over_dx=1.3", "time.end=0.48", "time.output_interval=0.04"]
-    )
+    column = load_scene("lobovsky", cheap)
     runs = {}
     for name, sc in (("3d", tank), ("2d", column)):
         simulation(sc, tmp_path / name).run()
