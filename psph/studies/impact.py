@@ -144,14 +144,14 @@ def impacts(out) -> list:
 def plot_impacts(path, outs, labels=None) -> str:
     """The runs' pressure records at the Lobovsky sensors, p / (rho0 g H) against T = t sqrt(g / H): one
     panel per sensor (3 mm, 30 mm), one line per probe standing at it (as its face and sample rate read
-    it), each run's first peak marked; the experiment's first peak as a star inside the box of the
-    targets (time within 5 %, level within 15 %)."""
+    it; labels: the scene, dx and h unless given), each run's first peak marked; the experiment's first
+    peak as a star inside the box of the targets (time within 5 %, level within 15 %)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
 
     sensors = sorted(LOBOVSKY_2014["sensors"])
-    fig = Figure(figsize=(6.0 * len(sensors), 4.6), dpi=110)
+    fig = Figure(figsize=(6.0 * len(sensors), 5.8), dpi=110)
     FigureCanvasAgg(fig)
     axes = [fig.add_subplot(1, len(sensors), k + 1) for k in range(len(sensors))]
     for ax, sensor in zip(axes, sensors):
@@ -162,7 +162,12 @@ def plot_impacts(path, outs, labels=None) -> str:
         ax.plot([T_ref], [level_ref], "*", color="black", ms=14, zorder=5, label="Lobovsky et al. (2014), first peak")
     for k, out in enumerate(outs):
         scene, H, g, rho0, series = probe_records(out)
-        name = labels[k] if labels else os.path.basename(os.path.normpath(str(out)).removesuffix("/snapshots.h5"))
+        particles = scene["particles"]
+        name = (
+            labels[k]
+            if labels
+            else f"{scene['name']}, dx {1e3 * float(particles['dx']):g} mm, h {particles['h_over_dx']:g} dx"
+        )
         for probe in scene.get("probes", []):
             sensor = sensor_of(scene, probe["at"])
             if sensor is None:
@@ -176,12 +181,12 @@ def plot_impacts(path, outs, labels=None) -> str:
                 ax.plot([T_peak], [peak], "o", color=line.get_color(), ms=6, markeredgecolor="black", mew=0.6)
     for ax, sensor in zip(axes, sensors):
         T_ref = LOBOVSKY_2014["sensors"][sensor][0]
-        ax.set_xlim(T_ref - 0.6, T_ref + 1.4)
+        ax.set_xlim(T_ref - 0.5, T_ref + 0.5)
         ax.set_xlabel("T = t sqrt(g / H)")
         ax.set_ylabel("p / (rho0 g H)")
         ax.set_title(f"sensor at {1e3 * sensor:g} mm (grey: time within 5 %, level within 15 %)", fontsize=9)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper right")
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)  # below: off the peaks
     fig.suptitle("wall pressure at the Lobovsky sensors; " + LOBOVSKY_2014["source"], fontsize=8)
     fig.tight_layout(rect=(0, 0, 1, 0.95))
     fig.savefig(path)
