@@ -29,15 +29,16 @@ def test_the_first_impact_on_the_wall_sensors(tmp_path):
 @pytest.mark.slow
 def test_the_3d_tank_follows_the_2d_column(tmp_path):
     """lobovsky-3d: the column spans the tank's width between free-slip walls, so the flow is the 2D scene's
-    until the impact: at H/10 (about 40 CPU s) its surge front is the 2D scene's (same dx and h/dx) within 3 %
+    until the impact: at H/10 (about 50 CPU s) its surge front is the 2D scene's (same dx and h/dx) within 3 %
     at every snapshot before the impact, and the sensors see the surge arrive within 2 % of the same time.
-    A tank of the wrong length or a column of the wrong size, or walls that hold the fluid back, would not.
+    A tank 1.5 m long (its surge arrives 8.8 % early) or a column 0.25 m high (fronts 5.3 % apart) fails it;
+    no-slip front and back walls do not (1.7 %: at Re 1e4 their hold on the front is below the band).
     Its probes stand at the experiment's sensors, so `study` and `measure impact` score it (and draw it)."""
     from psph.scene.layout import build_layout
     from psph.studies.impact import impact_reference, sensor_of
     from psph.studies.surge import history
 
-    # both at h = 1.3 dx (the scene's is 2 dx): the test checks the tank, and the narrower support costs 2.3 times less
+    # both at h = 1.3 dx (the scene's is 2 dx): the test checks the tank, and the narrower support costs 2.8 times less
     cheap = ["particles.dx=0.03", "particles.h_over_dx=1.3", "time.end=0.48", "time.output_interval=0.04"]
     tank = load_scene("lobovsky-3d", cheap)
     assert build_layout(tank).dim == 3 and impact_reference(tank) is not None
